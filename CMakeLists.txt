@@ -1,0 +1,87 @@
+cmake_minimum_required(VERSION 3.20)
+project(evtorque VERSION 0.1.0 LANGUAGES C)
+
+set(EVTORQUE_MODEL_VERSION "1" CACHE STRING "version of the physical model; part of cache keys")
+option(EVTORQUE_WERROR "treat warnings as errors" ON)
+set(EVTORQUE_SANITIZE "" CACHE STRING "comma-separated sanitizers, e.g. address,undefined")
+
+set(CMAKE_C_STANDARD 17)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
+
+# Warnings and sanitizers for every target of the project.
+add_library(ev_flags INTERFACE)
+target_compile_options(ev_flags INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wdouble-promotion -Wstrict-prototypes
+  -Wmissing-prototypes -Wvla -Wformat=2 -Wno-format-nonliteral)
+target_compile_definitions(ev_flags INTERFACE _POSIX_C_SOURCE=200809L)
+if(EVTORQUE_WERROR)
+  target_compile_options(ev_flags INTERFACE -Werror)
+endif()
+if(EVTORQUE_SANITIZE)
+  target_compile_options(ev_flags INTERFACE -fsanitize=${EVTORQUE_SANITIZE} -fno-omit-frame-pointer
+    -fno-sanitize-recover=all)
+  target_link_options(ev_flags INTERFACE -fsanitize=${EVTORQUE_SANITIZE})
+endif()
+
+# Built-in driving cycles: generated C tables from cycles/*.csv (no file is read at run time).
+set(EVTORQUE_CYCLES
+  "wltc_class3b=WLTC class 3b" "wltc_class3a=WLTC class 3a" "wltc_class2=WLTC class 2"
+  "wltc_class1=WLTC class 1" "nedc=NEDC" "udds=EPA UDDS (LA-4)" "ftp75=EPA FTP-75"
+  "hwfet=EPA HWFET" "us06=EPA US06" "sc03=EPA SC03" "artemis_urban=Artemis urban (CADC)"
+  "artemis_rural=Artemis rural road (CADC)" "artemis_motorway_130=Artemis motorway 130 (CADC)")
+set(cycle_args "")
+set(cycle_csvs "")
+foreach(entry IN LISTS EVTORQUE_CYCLES)
+  string(REGEX REPLACE "=.*" "" name "${entry}")
+  list(APPEND cycle_args "${entry}=${CMAKE_CURRENT_SOURCE_DIR}/cycles/${name}.csv")
+  list(APPEND cycle_csvs "${CMAKE_CURRENT_SOURCE_DIR}/cycles/${name}.csv")
+endforeach()
+add_executable(gen_cycles tools/gen_cycles.c)
+target_link_libraries(gen_cycles PRIVATE ev_flags)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/cyc_data.c
+  COMMAND gen_cycles ${CMAKE_CURRENT_BINARY_DIR}/cyc_data.c ${cycle_args}
+  DEPENDS gen_cycles ${cycle_csvs}
+  COMMENT "Generating the built-in cycle tables" VERBATIM)
+
+add_library(evcore STATIC core/ev.c core/veh.c core/veh_perf.c core/cyc.c
+  ${CMAKE_CURRENT_BINARY_DIR}/cyc_data.c)
+target_include_directories(evcore PUBLIC core)
+target_link_libraries(evcore PUBLIC m PRIVATE ev_flags)
+
+configure_file(server/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/version.h @ONLY)
+
+add_library(evapi STATIC server/api_error.c server/api_decode.c server/api_spec.c
+  server/api_cycle.c server/api_cycles.c server/api_presets.c server/api_perf.c)
+target_include_directories(evapi PUBLIC server ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(evapi PUBLIC evcore PkgConfig::CJSON PRIVATE ev_flags)
+
+add_executable(evtorque server/cli_main.c server/cli_cmds.c)
+target_link_libraries(evtorque PRIVATE evapi ev_flags)
+add_executable(evtorqued server/srv_main.c)
+target_link_libraries(evtorqued PRIVATE evapi ev_flags)
+
+# Tests: one executable per core module, the JSON layer, and the CLI contract.
+enable_testing()
+foreach(m veh perf cyc)
+  add_executable(test_${m} tests/core/test_${m}.c)
+  target_include_directories(test_${m} PRIVATE tests)
+  target_link_libraries(test_${m} PRIVATE evcore ev_flags)
+  add_test(NAME core.${m} COMMAND test_${m})
+endforeach()
+add_executable(test_spec tests/api/test_spec.c)
+target_include_directories(test_spec PRIVATE tests)
+target_link_libraries(test_spec PRIVATE evapi ev_flags)
+add_test(NAME api.spec COMMAND test_spec)
+add_test(NAME cli.contract COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tests/api/test_cli.sh
+  $<TARGET_FILE:evtorque> ${CMAKE_CURRENT_SOURCE_DIR})
+
+add_executable(bench_core tests/bench/bench_core.c)
+target_link_libraries(bench_core PRIVATE evapi ev_flags)

@@ -1,0 +1,57 @@
+/*
+ * api_cycles.c - JSON views of driving cycles in edge units (km, km/h, %).
+ * Thread-safety: reentrant.
+ */
+#include "api_cycles.h"
+
+#include <stdio.h>
+#include <string.h>
+
+cJSON *api_cycle_json(const cyc_trace *c, bool arrays)
+{
+    cyc_stats st;
+    cyc_stats_eval(c, &st);
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "name", c->name);
+    cJSON_AddStringToObject(o, "title", c->title ? c->title : "");
+    cJSON_AddNumberToObject(o, "samples", (double)c->n);
+    cJSON_AddNumberToObject(o, "duration_s", st.duration_s);
+    cJSON_AddNumberToObject(o, "distance_km", st.distance_m / 1000.0);
+    cJSON_AddNumberToObject(o, "max_speed_kmh", ev_m_s_to_kmh(st.max_speed_m_s));
+    cJSON_AddNumberToObject(o, "mean_speed_kmh", ev_m_s_to_kmh(st.mean_speed_m_s));
+    cJSON_AddNumberToObject(o, "idle_s", st.idle_s);
+    cJSON_AddNumberToObject(o, "max_accel_m_s2", st.max_accel_m_s2);
+    cJSON_AddNumberToObject(o, "max_decel_m_s2", st.max_decel_m_s2);
+    if (!arrays)
+        return o;
+    cJSON *t = cJSON_AddArrayToObject(o, "time_s"), *v = cJSON_AddArrayToObject(o, "speed_kmh");
+    cJSON *g = c->grade_rad ? cJSON_AddArrayToObject(o, "grade_pct") : NULL;
+    for (size_t k = 0; k < c->n; k++) {
+        cJSON_AddItemToArray(t, cJSON_CreateNumber(c->time_s[k]));
+        cJSON_AddItemToArray(v, cJSON_CreateNumber(ev_m_s_to_kmh(c->speed_m_s[k])));
+        if (g)
+            cJSON_AddItemToArray(g, cJSON_CreateNumber(ev_grade_rad_to_pct(c->grade_rad[k])));
+    }
+    return o;
+}
+
+cJSON *api_cycle_list(void)
+{
+    cJSON *a = cJSON_CreateArray();
+    for (size_t i = 0; a && i < cyc_builtin_count(); i++)
+        cJSON_AddItemToArray(a, api_cycle_json(cyc_builtin_at(i), false));
+    return a;
+}
+
+cJSON *api_cycle_get(const char *name, api_error *err)
+{
+    const cyc_trace *c = cyc_builtin_find(name);
+    if (c)
+        return api_cycle_json(c, true);
+    char list[400] = "";
+    for (size_t i = 0; i < cyc_builtin_count(); i++)
+        snprintf(list + strlen(list), sizeof list - strlen(list), "%s%s", i ? ", " : "",
+                 cyc_builtin_at(i)->name);
+    api_fail(err, 404, "not_found", "", "unknown cycle \"%s\"; built-in cycles: %s", name, list);
+    return NULL;
+}

@@ -1,0 +1,145 @@
+/*
+ * api_perf.c - performance figures of a decoded spec (MODEL.md 1, thesis 3.1.3).
+ * The wheel torque envelope of each axle is built from the motor ratings, the gear ratio and
+ * the mesh efficiency (veh_simple_drive); the electronic speed limiter, if any, caps it.
+ * Thread-safety: reentrant.
+ */
+#include "api_perf.h"
+
+#include <math.h>
+#include <stdio.h>
+
+#include "veh.h"
+
+typedef struct perf_setup {
+    veh_params veh;
+    veh_simple_drive drive[2];
+    veh_envelope env;
+    bool limiter; /* the speed limiter, not the motors, sets env.speed_max_m_s */
+} perf_setup;
+
+static void axle_drive(const api_spec *s, const api_axle *a, veh_simple_drive *d)
+{
+    const api_drivetrain *dt = &a->drivetrain;
+    *d = (veh_simple_drive){.n_motors = api_axle_drivetrains(a),
+                            .peak_torque_nm = dt->motor.peak_torque_nm,
+                            .peak_power_w = dt->motor.peak_power_w,
+                            .max_speed_rad_s = ev_rpm_to_rad_s(dt->motor.max_speed_rpm),
+                            .gear_ratio = dt->gearbox.ratio,
+                            .mesh_efficiency = dt->gearbox.mesh_efficiency,
+                            .wheel_radius_m = s->vehicle.wheel_radius_m};
+}
+
+/* Envelope with the speed limiter: no torque at or above the limit. */
+static double limited_front(const void *ctx, double v)
+{
+    const perf_setup *p = ctx;
+    return v >= p->env.speed_max_m_s ? 0.0 : veh_simple_drive_torque_nm(&p->drive[0], v);
+}
+
+static double limited_rear(const void *ctx, double v)
+{
+    const perf_setup *p = ctx;
+    return v >= p->env.speed_max_m_s ? 0.0 : veh_simple_drive_torque_nm(&p->drive[1], v);
+}
+
+static int setup(const api_spec *s, perf_setup *p, api_error *err)
+{
+    api_spec_vehicle_params(s, &p->veh);
+    const api_axle *axles[2] = {&s->front, &s->rear};
+    double v_max = HUGE_VAL;
+    for (int i = 0; i < 2; i++) {
+        if (api_axle_drivetrains(axles[i]) == 0)
+            continue;
+        axle_drive(s, axles[i], &p->drive[i]);
+        v_max = fmin(v_max, veh_simple_drive_speed_max_m_s(&p->drive[i]));
+    }
+    if (!isfinite(v_max))
+        return api_fail(err, 422, "no_drivetrain", "/front/layout",
+                        "the vehicle has no drivetrain: front and rear layouts are both \"none\"");
+    p->limiter = false;
+    const double limit = ev_kmh_to_m_s(s->vehicle.speed_limit_kmh);
+    if (isfinite(limit) && limit < v_max) {
+        v_max = limit;
+        p->limiter = true;
+    }
+    p->env = (veh_envelope){
+        .front = api_axle_drivetrains(&s->front) ? limited_front : NULL, .front_ctx = p,
+        .rear = api_axle_drivetrains(&s->rear) ? limited_rear : NULL, .rear_ctx = p,
+        .speed_max_m_s = v_max};
+    return 0;
+}
+
+static void add_run(cJSON *o, const char *key, const veh_accel_run *r)
+{
+    char k[64];
+    snprintf(k, sizeof k, "%s_s", key);
+    cJSON_AddItemToObject(o, k, r->reached ? cJSON_CreateNumber(r->time_s) : cJSON_CreateNull());
+    snprintf(k, sizeof k, "%s_m", key);
+    cJSON_AddItemToObject(o, k, r->reached ? cJSON_CreateNumber(r->distance_m) : cJSON_CreateNull());
+}
+
+static int grade_list(const api_spec *s, const perf_setup *p, cJSON *out, cJSON *limits,
+                      api_error *err)
+{
+    cJSON *g = cJSON_AddArrayToObject(out, "gradeability");
+    ev_err e;
+    for (size_t i = 0; i < s->options.gradeability_speeds_kmh.n; i++) {
+        const double v_kmh = s->options.gradeability_speeds_kmh.v[i];
+        double grade;
+        veh_limit lim;
+        if (veh_gradeability(&p->veh, &p->env, ev_kmh_to_m_s(v_kmh), &grade, &lim, &e) != EV_OK)
+            return api_fail_core(err, "/options/gradeability_speeds_kmh", &e);
+        cJSON *item = cJSON_CreateObject();
+        cJSON_AddNumberToObject(item, "speed_kmh", v_kmh);
+        cJSON_AddNumberToObject(item, "grade_pct", ev_grade_rad_to_pct(grade));
+        cJSON_AddStringToObject(item, "limited_by", veh_limit_name(lim));
+        cJSON_AddItemToArray(g, item);
+    }
+    double start;
+    veh_limit lim;
+    if (veh_gradeability(&p->veh, &p->env, 0.0, &start, &lim, &e) != EV_OK)
+        return api_fail_core(err, "", &e);
+    cJSON_AddNumberToObject(out, "start_grade_pct", ev_grade_rad_to_pct(start));
+    cJSON_AddStringToObject(limits, "start_grade", veh_limit_name(lim));
+    return 0;
+}
+
+cJSON *api_perf_run(const api_spec *s, api_error *err)
+{
+    perf_setup p;
+    if (setup(s, &p, err))
+        return NULL;
+    ev_err e;
+    double v_top, brake;
+    veh_limit top_lim;
+    veh_accel_run r0100, r80120;
+    if (veh_top_speed(&p.veh, &p.env, &v_top, &top_lim, &e) != EV_OK ||
+        veh_accel_time(&p.veh, &p.env, 0.0, ev_kmh_to_m_s(100.0), &r0100, &e) != EV_OK ||
+        veh_accel_time(&p.veh, &p.env, ev_kmh_to_m_s(80.0), ev_kmh_to_m_s(120.0), &r80120, &e) !=
+            EV_OK ||
+        veh_braking_distance(&p.veh, ev_kmh_to_m_s(100.0), &brake, &e) != EV_OK) {
+        api_fail_core(err, "", &e);
+        return NULL;
+    }
+    cJSON *out = cJSON_CreateObject(), *limits = cJSON_CreateObject();
+    cJSON_AddNumberToObject(out, "top_speed_kmh", ev_m_s_to_kmh(v_top));
+    cJSON_AddStringToObject(limits, "top_speed",
+                            top_lim == VEH_LIMIT_MOTOR_SPEED && p.limiter
+                                ? "speed_limiter"
+                                : veh_limit_name(top_lim));
+    add_run(out, "accel_0_100", &r0100);
+    cJSON_AddStringToObject(limits, "accel_0_100", veh_limit_name(r0100.limit));
+    add_run(out, "accel_80_120", &r80120);
+    cJSON_AddStringToObject(limits, "accel_80_120", veh_limit_name(r80120.limit));
+    if (grade_list(s, &p, out, limits, err)) {
+        cJSON_Delete(out);
+        cJSON_Delete(limits);
+        return NULL;
+    }
+    cJSON_AddNumberToObject(out, "braking_100_0_m", brake);
+    cJSON_AddStringToObject(limits, "braking_100_0", "adhesion");
+    cJSON_AddItemToObject(out, "limited_by", limits);
+    cJSON_AddItemToObject(out, "spec", cJSON_Duplicate(s->normalized, 1));
+    return out;
+}

@@ -1,0 +1,1095 @@
+/*
+ * api_spec.c - the spec's field tables, preset resolution, decoding and the normalised echo
+ * (DESIGN.md "The spec"). Every bound here is a plausibility bound for a road vehicle; the
+ * core re-checks what its models need.
+ * Thread-safety: reentrant.
+ */
+#include "api_spec.h"
+
+#include <assert.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "api_decode.h"
+#include "api_presets.h"
+
+static_assert(sizeof(api_tech) == sizeof(int), "enums are decoded as int");
+
+#define ARRAY_LEN(a) (sizeof(a) / sizeof((a)[0]))
+#define NUM(n, st, m, d, l, h, ds)                                                          \
+    {.name = n, .type = API_F_NUM, .off = offsetof(st, m), .def = d, .lo = l, .hi = h,      \
+     .desc = ds}
+#define NUM_POS(n, st, m, d, h, ds)                                                         \
+    {.name = n, .type = API_F_NUM, .off = offsetof(st, m), .def = d, .lo = 0.0,             \
+     .lo_open = true, .hi = h, .desc = ds}
+#define NUM_REQ(n, st, m, l, h, ds)                                                         \
+    {.name = n, .type = API_F_NUM, .off = offsetof(st, m), .required = true, .lo = l,       \
+     .lo_open = true, .hi = h, .desc = ds}
+#define NUM_NULL(n, st, m, l, h, ds)                                                        \
+    {.name = n, .type = API_F_NUM, .off = offsetof(st, m), .nullable = true, .def = NAN,    \
+     .lo = l, .hi = h, .desc = ds}
+#define INT(n, st, m, d, l, h, ds)                                                          \
+    {.name = n, .type = API_F_INT, .off = offsetof(st, m), .def = d, .lo = l, .hi = h,      \
+     .desc = ds}
+#define BOOL(n, st, m, d, ds)                                                               \
+    {.name = n, .type = API_F_BOOL, .off = offsetof(st, m), .def = d, .desc = ds}
+#define ENUM(n, st, m, d, e, ds)                                                            \
+    {.name = n, .type = API_F_ENUM, .off = offsetof(st, m), .def = d, .enums = e, .desc = ds}
+#define SPECIAL(n, st, m, fn, sch, ds)                                                      \
+    {.name = n, .type = API_F_SPECIAL, .off = offsetof(st, m), .special = fn, .schema = sch, \
+     .desc = ds}
+
+/* ---------- special fields ---------- */
+
+static int fail_type(api_error *err, const char *path, const cJSON *item, const char *want)
+{
+    char v[64];
+    return api_fail(err, 422, "wrong_type", path, "%s: got %s, expected %s", path,
+                    api_value_repr(item, v, sizeof v), want);
+}
+
+/* An array of n_min..n_max finite numbers in [lo, hi]; strictly increasing if asked. */
+static int number_array(const cJSON *item, const char *path, size_t n_min, size_t n_max,
+                        double lo, double hi, bool increasing, double *out, size_t *n_out,
+                        api_error *err)
+{
+    if (!cJSON_IsArray(item))
+        return fail_type(err, path, item, "an array of numbers");
+    const size_t n = (size_t)cJSON_GetArraySize(item);
+    if (n < n_min || n > n_max)
+        return api_fail(err, 422, "out_of_range", path, "%s: %zu values, expected %zu to %zu",
+                        path, n, n_min, n_max);
+    size_t k = 0;
+    char ipath[256];
+    for (const cJSON *c = item->child; c; c = c->next, k++) {
+        api_path_index(ipath, sizeof ipath, path, k);
+        if (api_get_number(c, ipath, lo, hi, &out[k], err))
+            return -1;
+        if (increasing && k > 0 && !(out[k] > out[k - 1]))
+            return api_fail(err, 422, "not_increasing", ipath,
+                            "%s: %.17g does not increase on %.17g; the axis must be strictly "
+                            "increasing", ipath, out[k], out[k - 1]);
+    }
+    *n_out = n;
+    return 0;
+}
+
+static cJSON *numbers_json(const double *v, size_t n)
+{
+    cJSON *a = cJSON_CreateArray();
+    for (size_t i = 0; a && i < n; i++)
+        cJSON_AddItemToArray(a, cJSON_CreateNumber(v[i]));
+    return a;
+}
+
+/* terms: [[i, j, k], ...] (active) or idle_terms: [[i, k], ...]. */
+static int poly_list(const cJSON *item, api_poly_list *l, const char *path, cJSON **norm,
+                     api_error *err, bool idle)
+{
+    l->n = 0;
+    if (!item) {
+        if (!idle)
+            return api_fail(err, 422, "missing", path, "%s is required", path);
+        *norm = cJSON_CreateNull();
+        return 0;
+    }
+    if (idle && cJSON_IsNull(item)) {
+        *norm = cJSON_CreateNull();
+        return 0;
+    }
+    const size_t width = idle ? 2 : 3;
+    if (!cJSON_IsArray(item) || cJSON_GetArraySize(item) < 1 ||
+        cJSON_GetArraySize(item) > API_POLY_TERMS_MAX)
+        return fail_type(err, path, item, idle ? "1 to 32 terms [i, k]" : "1 to 32 terms [i, j, k]");
+    char ipath[256];
+    for (const cJSON *c = item->child; c; c = c->next, l->n++) {
+        api_path_index(ipath, sizeof ipath, path, l->n);
+        double v[3];
+        size_t n = 0;
+        if (!cJSON_IsArray(c) || (size_t)cJSON_GetArraySize(c) != width)
+            return fail_type(err, ipath, c, idle ? "[i, k]" : "[i, j, k]");
+        if (number_array(c, ipath, width, width, -1e12, 1e12, false, v, &n, err))
+            return -1;
+        for (size_t p = 0; p + 1 < width; p++)
+            if (v[p] != floor(v[p]) || v[p] < 0 || v[p] > 3)
+                return api_fail(err, 422, "out_of_range", ipath,
+                                "%s: power %.17g must be an integer 0..3", ipath, v[p]);
+        l->t[l->n] = (api_poly_term){.i = (int)v[0], .j = idle ? 0 : (int)v[1], .k = v[width - 1]};
+    }
+    *norm = cJSON_Duplicate(item, 1);
+    return 0;
+}
+
+static int dec_terms(const cJSON *item, void *m, const char *path, cJSON **norm, api_error *err)
+{
+    return poly_list(item, m, path, norm, err, false);
+}
+
+static int dec_idle_terms(const cJSON *item, void *m, const char *path, cJSON **norm,
+                          api_error *err)
+{
+    return poly_list(item, m, path, norm, err, true);
+}
+
+static int dec_axis(const cJSON *item, void *m, const char *path, cJSON **norm, api_error *err,
+                    double lo, double hi)
+{
+    api_axis *a = m;
+    if (!item)
+        return api_fail(err, 422, "missing", path, "%s is required", path);
+    if (number_array(item, path, 2, API_TABLE_AXIS_MAX, lo, hi, true, a->v, &a->n, err))
+        return -1;
+    *norm = numbers_json(a->v, a->n);
+    return 0;
+}
+
+static int dec_speed_axis(const cJSON *item, void *m, const char *path, cJSON **norm,
+                          api_error *err)
+{
+    return dec_axis(item, m, path, norm, err, 0.0, 100000.0);
+}
+
+static int dec_torque_axis(const cJSON *item, void *m, const char *path, cJSON **norm,
+                           api_error *err)
+{
+    return dec_axis(item, m, path, norm, err, -100000.0, 100000.0);
+}
+
+/* Table values are checked by the losses check, which knows the axes. */
+static int dec_borrow(const cJSON *item, void *m, const char *path, cJSON **norm,
+                      api_error *err)
+{
+    (void)path;
+    (void)err;
+    memcpy(m, &item, sizeof item);
+    *norm = item ? cJSON_Duplicate(item, 1) : NULL;
+    return 0;
+}
+
+static int dec_spin_loss(const cJSON *item, void *m, const char *path, cJSON **norm,
+                         api_error *err)
+{
+    double *c = m;
+    size_t n = 0;
+    if (!item) {
+        c[0] = 0.04;
+        c[1] = 3.5e-5;
+    } else if (number_array(item, path, 2, 2, 0.0, 100.0, false, c, &n, err)) {
+        return -1;
+    }
+    *norm = numbers_json(c, 2);
+    return 0;
+}
+
+static const double nmc_ocv_soc[] = {0, 0.1, 0.25, 0.5, 0.75, 0.9, 1};
+static const double nmc_ocv_v[] = {3.50, 3.57, 3.63, 3.71, 3.93, 4.08, 4.19};
+static const double nmc_r0_soc[] = {0, 0.2, 0.5, 0.8, 1};
+static const double nmc_r0_ohm[] = {0.0020, 0.0014, 0.0012, 0.0012, 0.0013};
+
+/* {"soc": [...], "value": [...]}: SOC strictly increasing over [0, 1], values in (lo, hi]. */
+static int soc_table(const cJSON *item, api_soc_table *t, const char *path, cJSON **norm,
+                     api_error *err, double lo, double hi)
+{
+    char sp[256], vp[256];
+    if (!cJSON_IsObject(item))
+        return fail_type(err, path, item, "an object {\"soc\": [...], \"value\": [...]}");
+    for (const cJSON *c = item->child; c; c = c->next)
+        if (strcmp(c->string, "soc") && strcmp(c->string, "value"))
+            return api_fail(err, 422, "unknown_key", api_path_join(sp, sizeof sp, path, c->string),
+                            "unknown key \"%s\" in %s; expected one of: soc, value", c->string,
+                            path);
+    const cJSON *soc = cJSON_GetObjectItemCaseSensitive(item, "soc");
+    const cJSON *val = cJSON_GetObjectItemCaseSensitive(item, "value");
+    api_path_join(sp, sizeof sp, path, "soc");
+    api_path_join(vp, sizeof vp, path, "value");
+    size_t n_val = 0;
+    if (number_array(soc, sp, 2, API_SOC_TABLE_MAX, 0.0, 1.0, true, t->soc, &t->n, err) ||
+        number_array(val, vp, 2, API_SOC_TABLE_MAX, lo, hi, false, t->value, &n_val, err))
+        return -1;
+    if (n_val != t->n)
+        return api_fail(err, 422, "shape", vp, "%s: %zu values for %zu SOC points", vp, n_val,
+                        t->n);
+    if (t->soc[0] != 0.0 || t->soc[t->n - 1] != 1.0)
+        return api_fail(err, 422, "out_of_range", sp, "%s must run from 0 to 1", sp);
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddItemToObject(o, "soc", numbers_json(t->soc, t->n));
+    cJSON_AddItemToObject(o, "value", numbers_json(t->value, t->n));
+    *norm = o;
+    return 0;
+}
+
+static int soc_table_or_default(const cJSON *item, api_soc_table *t, const char *path,
+                                cJSON **norm, api_error *err, const double *ds, const double *dv,
+                                size_t dn, double lo, double hi)
+{
+    if (item)
+        return soc_table(item, t, path, norm, err, lo, hi);
+    t->n = dn;
+    memcpy(t->soc, ds, dn * sizeof *ds);
+    memcpy(t->value, dv, dn * sizeof *dv);
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddItemToObject(o, "soc", numbers_json(t->soc, t->n));
+    cJSON_AddItemToObject(o, "value", numbers_json(t->value, t->n));
+    *norm = o;
+    return 0;
+}
+
+static int dec_ocv(const cJSON *item, void *m, const char *path, cJSON **norm, api_error *err)
+{
+    return soc_table_or_default(item, m, path, norm, err, nmc_ocv_soc, nmc_ocv_v,
+                                ARRAY_LEN(nmc_ocv_soc), 0.5, 6.0);
+}
+
+static int dec_r0(const cJSON *item, void *m, const char *path, cJSON **norm, api_error *err)
+{
+    return soc_table_or_default(item, m, path, norm, err, nmc_r0_soc, nmc_r0_ohm,
+                                ARRAY_LEN(nmc_r0_soc), 1e-6, 10.0);
+}
+
+static int dec_name(const cJSON *item, void *m, const char *path, cJSON **norm, api_error *err)
+{
+    if (item && (!cJSON_IsString(item) || !item->valuestring[0] || strlen(item->valuestring) > 63))
+        return fail_type(err, path, item, "a name of 1 to 63 characters");
+    snprintf(m, 64, "%s", item ? item->valuestring : "custom");
+    *norm = cJSON_CreateString(m);
+    return 0;
+}
+
+static const char *const strategy_names[] = {"ED", "SA", "CA", "ICA", "OPT", NULL};
+
+const char *api_strategy_name(api_strategy s)
+{
+    return (unsigned)s < API_STRATEGY_MAX ? strategy_names[s] : "?";
+}
+
+static int dec_strategies(const cJSON *item, void *m, const char *path, cJSON **norm,
+                          api_error *err)
+{
+    struct {
+        size_t n;
+        api_strategy v[API_STRATEGY_MAX];
+    } *s = m;
+    s->n = 0;
+    if (!item) {
+        for (int i = 0; i < API_STRATEGY_MAX; i++)
+            s->v[s->n++] = (api_strategy)i;
+    } else {
+        if (!cJSON_IsArray(item) || cJSON_GetArraySize(item) < 1)
+            return fail_type(err, path, item, "a non-empty array of \"ED\", \"SA\", \"CA\", "
+                             "\"ICA\", \"OPT\"");
+        size_t k = 0;
+        char ipath[256];
+        for (const cJSON *c = item->child; c; c = c->next, k++) {
+            api_path_index(ipath, sizeof ipath, path, k);
+            int idx = -1;
+            for (int i = 0; cJSON_IsString(c) && strategy_names[i]; i++)
+                if (strcmp(strategy_names[i], c->valuestring) == 0)
+                    idx = i;
+            if (idx < 0)
+                return fail_type(err, ipath, c, "one of \"ED\", \"SA\", \"CA\", \"ICA\", \"OPT\"");
+            for (size_t j = 0; j < s->n; j++)
+                if (s->v[j] == (api_strategy)idx)
+                    return api_fail(err, 422, "duplicate", ipath, "%s: \"%s\" is listed twice",
+                                    ipath, strategy_names[idx]);
+            s->v[s->n++] = (api_strategy)idx;
+        }
+    }
+    cJSON *a = cJSON_CreateArray();
+    for (size_t i = 0; i < s->n; i++)
+        cJSON_AddItemToArray(a, cJSON_CreateString(strategy_names[s->v[i]]));
+    *norm = a;
+    return 0;
+}
+
+static int dec_grade_speeds(const cJSON *item, void *m, const char *path, cJSON **norm,
+                            api_error *err)
+{
+    struct {
+        size_t n;
+        double v[API_GRADE_SPEEDS_MAX];
+    } *g = m;
+    static const double def[] = {10, 30, 60, 100};
+    if (!item) {
+        g->n = ARRAY_LEN(def);
+        memcpy(g->v, def, sizeof def);
+    } else if (number_array(item, path, 1, API_GRADE_SPEEDS_MAX, 0.0, 500.0, true, g->v, &g->n,
+                            err)) {
+        return -1;
+    }
+    *norm = numbers_json(g->v, g->n);
+    return 0;
+}
+
+int api_cycle_decode(const cJSON *item, api_cycle *c, const char *path, cJSON **norm,
+                     api_error *err);
+
+static int dec_cycle(const cJSON *item, void *m, const char *path, cJSON **norm, api_error *err)
+{
+    return api_cycle_decode(item, m, path, norm, err);
+}
+
+/* ---------- checks after decoding ---------- */
+
+static int replace_number(cJSON *norm, const char *key, double v)
+{
+    return cJSON_ReplaceItemInObjectCaseSensitive(norm, key, cJSON_CreateNumber(v)) ? 0 : -1;
+}
+
+/* Rows of n_cols finite numbers in [lo, hi], n_rows of them, into a new array. */
+static int table_values(const cJSON *item, const char *path, size_t n_rows, size_t n_cols,
+                        double lo, bool lo_open, double hi, double **out, api_error *err)
+{
+    char rpath[256], cpath[256];
+    if (!cJSON_IsArray(item) || (size_t)cJSON_GetArraySize(item) != n_rows)
+        return api_fail(err, 422, "shape", path, "%s: expected %zu rows (one per speed)", path,
+                        n_rows);
+    double *v = calloc(n_rows * n_cols, sizeof *v);
+    if (!v)
+        return api_fail(err, 500, "out_of_memory", path, "out of memory");
+    size_t i = 0;
+    for (const cJSON *row = item->child; row; row = row->next, i++) {
+        api_path_index(rpath, sizeof rpath, path, i);
+        if (!cJSON_IsArray(row) || (size_t)cJSON_GetArraySize(row) != n_cols) {
+            free(v);
+            return api_fail(err, 422, "shape", rpath, "%s: expected %zu values (one per torque)",
+                            rpath, n_cols);
+        }
+        size_t j = 0;
+        for (const cJSON *c = row->child; c; c = c->next, j++) {
+            api_path_index(cpath, sizeof cpath, rpath, j);
+            double x = 0.0;
+            if (cJSON_IsNull(c)) {
+                free(v);
+                return api_fail(err, 422, "hole", cpath, "%s: the table has a hole (null); "
+                                "every cell needs a value", cpath);
+            }
+            if (api_get_number(c, cpath, lo, hi, &x, err)) {
+                free(v);
+                return -1;
+            }
+            if (lo_open && !(x > lo)) {
+                free(v);
+                return api_fail(err, 422, "out_of_range", cpath,
+                                "%s: %.17g is outside (%g, %g]", cpath, x, lo, hi);
+            }
+            v[i * n_cols + j] = x;
+        }
+    }
+    *out = v;
+    return 0;
+}
+
+static int check_losses(void *dst, const char *path, cJSON *norm, api_error *err)
+{
+    (void)norm;
+    api_losses *l = dst;
+    if (l->model != API_LOSS_TABLE && l->model != API_LOSS_EFFICIENCY_TABLE)
+        return 0;
+    char vpath[256], ipath[256];
+    const bool eff = l->model == API_LOSS_EFFICIENCY_TABLE;
+    api_path_join(vpath, sizeof vpath, path, eff ? "efficiency" : "loss_w");
+    if (!l->values_json)
+        return api_fail(err, 422, "missing", vpath, "%s is required", vpath);
+    if (table_values(l->values_json, vpath, l->speed_rpm.n, l->torque_nm.n, 0.0, eff,
+                     eff ? 1.0 : 1e7, &l->values, err))
+        return -1;
+    l->has_idle = l->idle_json != NULL;
+    size_t n = 0;
+    if (l->has_idle &&
+        number_array(l->idle_json, api_path_join(ipath, sizeof ipath, path, "idle_loss_w"),
+                     l->speed_rpm.n, l->speed_rpm.n, 0.0, 1e7, false, l->idle_loss_w, &n, err))
+        return -1;
+    l->values_json = l->idle_json = NULL;
+    return 0;
+}
+
+static int check_motor(void *dst, const char *path, cJSON *norm, api_error *err)
+{
+    api_motor *m = dst;
+    char p[256];
+    const double w_base = m->peak_power_w / m->peak_torque_nm;
+    const double w_max = ev_rpm_to_rad_s(m->max_speed_rpm);
+    if (!(w_base < w_max))
+        return api_fail(err, 422, "inconsistent", api_path_join(p, sizeof p, path, "peak_power_w"),
+                        "%s: peak power %g W over peak torque %g N m gives a base speed of %.0f "
+                        "rpm, above max_speed_rpm %g", p, m->peak_power_w, m->peak_torque_nm,
+                        ev_rad_s_to_rpm(w_base), m->max_speed_rpm);
+    if (isnan(m->continuous_torque_nm)) {
+        m->continuous_torque_nm = 0.5 * m->peak_torque_nm;
+        replace_number(norm, "continuous_torque_nm", m->continuous_torque_nm);
+    }
+    if (isnan(m->continuous_power_w)) {
+        m->continuous_power_w = 0.5 * m->peak_power_w;
+        replace_number(norm, "continuous_power_w", m->continuous_power_w);
+    }
+    if (m->continuous_torque_nm > m->peak_torque_nm)
+        return api_fail(err, 422, "inconsistent",
+                        api_path_join(p, sizeof p, path, "continuous_torque_nm"),
+                        "%s: %g N m exceeds peak_torque_nm %g", p, m->continuous_torque_nm,
+                        m->peak_torque_nm);
+    if (m->continuous_power_w > m->peak_power_w)
+        return api_fail(err, 422, "inconsistent",
+                        api_path_join(p, sizeof p, path, "continuous_power_w"),
+                        "%s: %g W exceeds peak_power_w %g", p, m->continuous_power_w,
+                        m->peak_power_w);
+    return 0;
+}
+
+static int check_axle(void *dst, const char *path, cJSON *norm, api_error *err)
+{
+    api_axle *a = dst;
+    char p[256];
+    if (a->layout == API_LAYOUT_NONE) {
+        a->has_drivetrain = false;
+        cJSON_DeleteItemFromObjectCaseSensitive(norm, "drivetrain");
+        return 0;
+    }
+    if (!a->has_drivetrain)
+        return api_fail(err, 422, "missing", api_path_join(p, sizeof p, path, "drivetrain"),
+                        "%s is required when layout is not \"none\"", p);
+    return 0;
+}
+
+/* JSON names of the core's vehicle fields, for errors from veh_params_validate(). */
+static const char *vehicle_json_name(const char *core_field)
+{
+    static const char *const map[][2] = {
+        {"rolling_f0", "rolling_resistance"},
+        {"rolling_f2_s2_m2", "rolling_resistance_speed_s2_m2"},
+        {"coast_a_n", "road_load/a_n"},
+        {"coast_b_n_s_m", "road_load/b_n_per_mps"},
+        {"coast_c_n_s2_m2", "road_load/c_n_per_mps2"},
+        {"wind_speed_m_s", "wind_speed_kmh"},
+    };
+    for (size_t i = 0; i < ARRAY_LEN(map); i++)
+        if (strcmp(map[i][0], core_field) == 0)
+            return map[i][1];
+    return core_field;
+}
+
+static void vehicle_core_params(const api_vehicle *v, veh_params *p);
+
+static int check_vehicle(void *dst, const char *path, cJSON *norm, api_error *err)
+{
+    (void)norm;
+    const api_vehicle *v = dst;
+    char p[256];
+    if (!v->has_road_load) {
+        static const char *const need[] = {"drag_coefficient", "frontal_area_m2",
+                                           "rolling_resistance"};
+        const double have[] = {v->drag_coefficient, v->frontal_area_m2, v->rolling_resistance};
+        for (size_t i = 0; i < ARRAY_LEN(need); i++)
+            if (isnan(have[i]))
+                return api_fail(err, 422, "missing", api_path_join(p, sizeof p, path, need[i]),
+                                "%s is required unless road_load gives coast-down coefficients",
+                                p);
+    }
+    if (v->cg_to_front_m >= v->wheelbase_m)
+        return api_fail(err, 422, "inconsistent", api_path_join(p, sizeof p, path, "cg_to_front_m"),
+                        "%s: %g m must be less than wheelbase_m %g m", p, v->cg_to_front_m,
+                        v->wheelbase_m);
+    veh_params vp;
+    vehicle_core_params(v, &vp);
+    ev_err e;
+    if (veh_params_validate(&vp, &e) != EV_OK)
+        return api_fail(err, 422, "invalid_value",
+                        api_path_join(p, sizeof p, path, vehicle_json_name(e.field)), "%s: %s", p,
+                        e.message);
+    return 0;
+}
+
+static int check_battery(void *dst, const char *path, cJSON *norm, api_error *err)
+{
+    (void)norm;
+    const api_battery *b = dst;
+    char p[256];
+    if (!(b->soc_min < b->soc_max))
+        return api_fail(err, 422, "inconsistent", api_path_join(p, sizeof p, path, "soc_min"),
+                        "%s: %g must be below soc_max %g", p, b->soc_min, b->soc_max);
+    if (b->soc_initial < b->soc_min || b->soc_initial > b->soc_max)
+        return api_fail(err, 422, "inconsistent", api_path_join(p, sizeof p, path, "soc_initial"),
+                        "%s: %g is outside [soc_min %g, soc_max %g]", p, b->soc_initial,
+                        b->soc_min, b->soc_max);
+    if (!(b->cell_voltage_min_v < b->cell_voltage_max_v))
+        return api_fail(err, 422, "inconsistent",
+                        api_path_join(p, sizeof p, path, "cell_voltage_min_v"),
+                        "%s: %g V must be below cell_voltage_max_v %g V", p,
+                        b->cell_voltage_min_v, b->cell_voltage_max_v);
+    for (size_t i = 1; i < b->ocv_v.n; i++)
+        if (b->ocv_v.value[i] < b->ocv_v.value[i - 1]) {
+            char q[256];
+            api_path_join(q, sizeof q, path, "ocv_v");
+            return api_fail(err, 422, "not_increasing", api_path_index(p, sizeof p,
+                            api_path_join(q, sizeof q, q, "value"), i),
+                            "%s: open-circuit voltage %g V falls below %g V as SOC rises", p,
+                            b->ocv_v.value[i], b->ocv_v.value[i - 1]);
+        }
+    return 0;
+}
+
+static int check_options(void *dst, const char *path, cJSON *norm, api_error *err)
+{
+    (void)norm;
+    const api_options *o = dst;
+    char p[256];
+    if (!(o->regen_min_kmh < o->regen_full_kmh))
+        return api_fail(err, 422, "inconsistent", api_path_join(p, sizeof p, path, "regen_min_kmh"),
+                        "%s: %g km/h must be below regen_full_kmh %g km/h", p, o->regen_min_kmh,
+                        o->regen_full_kmh);
+    return 0;
+}
+
+/* ---------- field tables ---------- */
+
+#define AXIS_SCHEMA "{\"type\": \"array\", \"items\": {\"type\": \"number\"}, \"minItems\": 2, \"maxItems\": 256}"
+#define GRID_SCHEMA "{\"type\": \"array\", \"items\": {\"type\": \"array\", \"items\": {\"type\": \"number\"}}}"
+#define SOC_SCHEMA                                                                                 \
+    "{\"type\": \"object\", \"additionalProperties\": false, \"required\": [\"soc\", \"value\"], "    \
+    "\"properties\": {\"soc\": " AXIS_SCHEMA ", \"value\": " AXIS_SCHEMA "}}"
+
+static const api_fdesc poly_fields[] = {
+    SPECIAL("terms", api_losses, terms, dec_terms,
+            "{\"type\": \"array\", \"items\": {\"type\": \"array\", \"items\": {\"type\": \"number\"}, \"minItems\": 3, \"maxItems\": 3}, \"minItems\": 1, \"maxItems\": 32}",
+            "loss W = sum of k w^i |T|^j over [i, j, k], w in rad/s and T in N m at the motor shaft"),
+    SPECIAL("idle_terms", api_losses, idle_terms, dec_idle_terms,
+            "{\"type\": [\"array\", \"null\"], \"items\": {\"type\": \"array\", \"items\": {\"type\": \"number\"}, \"minItems\": 2, \"maxItems\": 2}, \"maxItems\": 32}",
+            "idle loss W = sum of k w^i over [i, k]; null: the active loss at T = 0 (no idle discount)"),
+};
+static const api_fdesc table_fields[] = {
+    SPECIAL("speed_rpm", api_losses, speed_rpm, dec_speed_axis, AXIS_SCHEMA, "speed axis, rpm, increasing"),
+    SPECIAL("torque_nm", api_losses, torque_nm, dec_torque_axis, AXIS_SCHEMA, "torque axis, N m, increasing, both signs"),
+    SPECIAL("loss_w", api_losses, values_json, dec_borrow, GRID_SCHEMA, "loss W, rows by speed, columns by torque"),
+    SPECIAL("idle_loss_w", api_losses, idle_json, dec_borrow, "{\"type\": \"array\", \"items\": {\"type\": \"number\"}}", "loss W when idle, per speed"),
+};
+static const api_fdesc eff_table_fields[] = {
+    SPECIAL("speed_rpm", api_losses, speed_rpm, dec_speed_axis, AXIS_SCHEMA, "speed axis, rpm, increasing"),
+    SPECIAL("torque_nm", api_losses, torque_nm, dec_torque_axis, AXIS_SCHEMA, "torque axis, N m, increasing, both signs"),
+    SPECIAL("efficiency", api_losses, values_json, dec_borrow, GRID_SCHEMA, "efficiency in (0, 1], rows by speed, columns by torque"),
+    SPECIAL("idle_loss_w", api_losses, idle_json, dec_borrow, "{\"type\": \"array\", \"items\": {\"type\": \"number\"}}", "loss W when idle, per speed"),
+};
+static const api_variant loss_variants[] = {
+    {"physical", NULL, 0},
+    {"polynomial", poly_fields, ARRAY_LEN(poly_fields)},
+    {"table", table_fields, ARRAY_LEN(table_fields)},
+    {"efficiency_table", eff_table_fields, ARRAY_LEN(eff_table_fields)},
+};
+static const api_odesc losses_desc = {
+    .name = "losses", .tag = "model", .tag_off = offsetof(api_losses, model),
+    .variants = loss_variants, .n_variants = ARRAY_LEN(loss_variants), .default_variant = 0,
+    .check = check_losses, .desc = "motor loss model (MODEL.md 2.1)"};
+
+static const char *const tech_names[] = {"pmsm", "im", "srm", NULL};
+static const api_fdesc motor_fields[] = {
+    ENUM("technology", api_motor, technology, 0, tech_names, "pmsm, im (induction) or srm (switched reluctance)"),
+    NUM_REQ("peak_torque_nm", api_motor, peak_torque_nm, 0.0, 20000.0, "peak torque, N m"),
+    NUM_REQ("peak_power_w", api_motor, peak_power_w, 0.0, 2e6, "peak power, W"),
+    NUM_REQ("max_speed_rpm", api_motor, max_speed_rpm, 0.0, 60000.0, "maximum speed, rpm"),
+    NUM_NULL("continuous_torque_nm", api_motor, continuous_torque_nm, 0.0, 20000.0, "continuous torque, N m; null: half the peak"),
+    NUM_NULL("continuous_power_w", api_motor, continuous_power_w, 0.0, 2e6, "continuous power, W; null: half the peak"),
+    NUM("rotor_inertia_kgm2", api_motor, rotor_inertia_kgm2, 0.03, 0.0, 10.0, "rotor inertia, kg m^2"),
+    NUM_POS("generating_torque_scale", api_motor, generating_torque_scale, 1.0, 2.0, "generating envelope over the motoring one"),
+    {.name = "losses", .type = API_F_OBJ, .off = offsetof(api_motor, losses), .sub = &losses_desc, .desc = "loss model"},
+};
+static const api_odesc motor_desc = {.name = "motor", .fields = motor_fields,
+                                     .n_fields = ARRAY_LEN(motor_fields), .check = check_motor};
+
+static const api_fdesc igbt_fields[] = {
+    NUM("v_ce0_v", api_inverter, v_ce0_v, 0.8, 0.0, 10.0, "IGBT threshold voltage, V"),
+    NUM("r_ce_ohm", api_inverter, r_ce_ohm, 0.001, 0.0, 1.0, "IGBT slope resistance, ohm"),
+    NUM("v_f0_v", api_inverter, v_f0_v, 0.9, 0.0, 10.0, "diode threshold voltage, V"),
+    NUM("r_f_ohm", api_inverter, r_f_ohm, 0.0008, 0.0, 1.0, "diode slope resistance, ohm"),
+    NUM("e_on_off_j", api_inverter, e_on_off_j, 0.040, 0.0, 10.0, "turn-on + turn-off energy at v_ref_v, i_ref_a, J"),
+    NUM("e_rr_j", api_inverter, e_rr_j, 0.008, 0.0, 10.0, "diode reverse-recovery energy, J"),
+    NUM_POS("v_ref_v", api_inverter, v_ref_v, 400.0, 5000.0, "reference voltage of the switching energies, V"),
+    NUM_POS("i_ref_a", api_inverter, i_ref_a, 450.0, 10000.0, "reference current of the switching energies, A"),
+    NUM_POS("switching_frequency_hz", api_inverter, switching_frequency_hz, 10000.0, 200000.0, "PWM frequency, Hz"),
+    NUM("standby_w", api_inverter, standby_w, 30.0, 0.0, 5000.0, "loss when active, W"),
+};
+static const api_fdesc sic_fields[] = {
+    NUM("r_ds_on_ohm", api_inverter, r_ce_ohm, 0.003, 0.0, 1.0, "MOSFET on-resistance, ohm"),
+    NUM("v_f0_v", api_inverter, v_f0_v, 0.0, 0.0, 10.0, "body-diode threshold, V (0: synchronous rectification)"),
+    NUM("r_f_ohm", api_inverter, r_f_ohm, 0.003, 0.0, 1.0, "reverse-conduction resistance, ohm"),
+    NUM("e_on_off_j", api_inverter, e_on_off_j, 0.012, 0.0, 10.0, "turn-on + turn-off energy at v_ref_v, i_ref_a, J"),
+    NUM("e_rr_j", api_inverter, e_rr_j, 0.0005, 0.0, 10.0, "reverse-recovery energy, J"),
+    NUM_POS("v_ref_v", api_inverter, v_ref_v, 800.0, 5000.0, "reference voltage of the switching energies, V"),
+    NUM_POS("i_ref_a", api_inverter, i_ref_a, 400.0, 10000.0, "reference current of the switching energies, A"),
+    NUM_POS("switching_frequency_hz", api_inverter, switching_frequency_hz, 10000.0, 200000.0, "PWM frequency, Hz"),
+    NUM("standby_w", api_inverter, standby_w, 30.0, 0.0, 5000.0, "loss when active, W"),
+};
+static const api_fdesc const_inv_fields[] = {
+    {.name = "efficiency", .type = API_F_NUM, .off = offsetof(api_inverter, efficiency), .def = 0.97,
+     .lo = 0.5, .hi = 1.0, .desc = "constant efficiency"},
+    NUM("standby_w", api_inverter, standby_w, 0.0, 0.0, 5000.0, "loss when active, W"),
+};
+static const api_variant inverter_variants[] = {
+    {"igbt", igbt_fields, ARRAY_LEN(igbt_fields)},
+    {"sic", sic_fields, ARRAY_LEN(sic_fields)},
+    {"constant", const_inv_fields, ARRAY_LEN(const_inv_fields)},
+    {"ideal", NULL, 0},
+};
+static const api_odesc inverter_desc = {
+    .name = "inverter", .tag = "model", .tag_off = offsetof(api_inverter, model),
+    .variants = inverter_variants, .n_variants = ARRAY_LEN(inverter_variants),
+    .default_variant = 0, .desc = "two-level three-phase inverter (MODEL.md 2.2)"};
+
+static const api_fdesc gearbox_fields[] = {
+    NUM_REQ("ratio", api_gearbox, ratio, 0.0, 40.0, "single-speed ratio i_g (motor speed over wheel speed)"),
+    {.name = "mesh_efficiency", .type = API_F_NUM, .off = offsetof(api_gearbox, mesh_efficiency),
+     .def = 0.98, .lo = 0.5, .hi = 1.0, .desc = "mesh efficiency"},
+    SPECIAL("spin_loss_nm", api_gearbox, spin_loss_nm, dec_spin_loss,
+            "{\"type\": \"array\", \"items\": {\"type\": \"number\", \"minimum\": 0}, \"minItems\": 2, \"maxItems\": 2, \"default\": [0.04, 3.5e-5]}",
+            "spin loss torque c0 + c1 w at the input, [N m, N m/(rad/s)]"),
+    BOOL("decoupler", api_gearbox, decoupler, 0, "a clutch that disconnects an idle motor"),
+    NUM("inertia_kgm2", api_gearbox, inertia_kgm2, 0.005, 0.0, 10.0, "gearbox inertia at its input, kg m^2"),
+};
+static const api_odesc gearbox_desc = {.name = "gearbox", .fields = gearbox_fields,
+                                       .n_fields = ARRAY_LEN(gearbox_fields)};
+
+static const api_fdesc drivetrain_fields[] = {
+    {.name = "motor", .type = API_F_OBJ, .off = offsetof(api_drivetrain, motor), .required = true, .sub = &motor_desc},
+    {.name = "inverter", .type = API_F_OBJ, .off = offsetof(api_drivetrain, inverter), .sub = &inverter_desc},
+    {.name = "gearbox", .type = API_F_OBJ, .off = offsetof(api_drivetrain, gearbox), .required = true, .sub = &gearbox_desc},
+};
+static const api_odesc drivetrain_desc = {.name = "drivetrain", .fields = drivetrain_fields,
+                                          .n_fields = ARRAY_LEN(drivetrain_fields),
+                                          .desc = "motor + inverter + single-speed gearbox"};
+
+static const char *const layout_names[] = {"independent", "axle", "none", NULL};
+static const api_fdesc axle_fields[] = {
+    ENUM("layout", api_axle, layout, 0, layout_names, "independent: one drivetrain per wheel; axle: one with an open differential; none"),
+    {.name = "drivetrain", .type = API_F_OBJ, .off = offsetof(api_axle, drivetrain), .nullable = true,
+     .flag_off = offsetof(api_axle, has_drivetrain), .sub = &drivetrain_desc},
+};
+static const api_odesc axle_desc = {.name = "axle", .fields = axle_fields,
+                                    .n_fields = ARRAY_LEN(axle_fields), .check = check_axle};
+
+static const api_fdesc road_load_fields[] = {
+    NUM("a_n", api_road_load, a_n, 0.0, 0.0, 20000.0, "coast-down A, N"),
+    NUM("b_n_per_mps", api_road_load, b_n_per_mps, 0.0, -100.0, 1000.0, "coast-down B, N/(m/s)"),
+    NUM("c_n_per_mps2", api_road_load, c_n_per_mps2, 0.0, 0.0, 50.0, "coast-down C, N/(m/s)^2"),
+};
+static const api_odesc road_load_desc = {.name = "road_load", .fields = road_load_fields,
+                                         .n_fields = ARRAY_LEN(road_load_fields),
+                                         .desc = "EPA target coefficients: F = A + B V + C V^2 on level road"};
+
+static const api_fdesc vehicle_fields[] = {
+    NUM_REQ("mass_kg", api_vehicle, mass_kg, 0.0, 100000.0, "curb or test mass, kg"),
+    NUM("payload_kg", api_vehicle, payload_kg, 0.0, 0.0, 50000.0, "payload added to mass_kg, kg"),
+    NUM_REQ("wheel_radius_m", api_vehicle, wheel_radius_m, 0.0, 2.0, "dynamic wheel radius, m"),
+    NUM_REQ("wheelbase_m", api_vehicle, wheelbase_m, 0.0, 20.0, "wheelbase, m"),
+    NUM_REQ("cg_to_front_m", api_vehicle, cg_to_front_m, 0.0, 20.0, "centre of gravity to front axle, m"),
+    NUM_REQ("cg_height_m", api_vehicle, cg_height_m, 0.0, 5.0, "centre of gravity height, m"),
+    NUM("track_m", api_vehicle, track_m, 1.6, 0.3, 5.0, "track width, m"),
+    {.name = "drag_coefficient", .type = API_F_NUM, .off = offsetof(api_vehicle, drag_coefficient),
+     .required = true, .nullable = true, .lo = 0.0, .lo_open = true, .hi = 3.0, .desc = "C_d (null with road_load)"},
+    {.name = "frontal_area_m2", .type = API_F_NUM, .off = offsetof(api_vehicle, frontal_area_m2),
+     .required = true, .nullable = true, .lo = 0.0, .lo_open = true, .hi = 30.0, .desc = "frontal area, m^2 (null with road_load)"},
+    {.name = "rolling_resistance", .type = API_F_NUM, .off = offsetof(api_vehicle, rolling_resistance),
+     .required = true, .nullable = true, .lo = 0.0, .hi = 0.1, .desc = "rolling resistance coefficient f0 (null with road_load)"},
+    NUM("rolling_resistance_speed_s2_m2", api_vehicle, rolling_resistance_speed_s2_m2, 0.0, 0.0, 1e-3,
+        "speed term f2 of f_r = f0 + f2 V^2, s^2/m^2"),
+    {.name = "road_load", .type = API_F_OBJ, .off = offsetof(api_vehicle, road_load), .nullable = true,
+     .flag_off = offsetof(api_vehicle, has_road_load), .sub = &road_load_desc,
+     .desc = "coast-down coefficients instead of drag and rolling resistance"},
+    NUM("wheel_inertia_kgm2", api_vehicle, wheel_inertia_kgm2, 1.0, 0.0, 100.0, "inertia of one wheel with tyre, kg m^2"),
+    NUM_POS("adhesion", api_vehicle, adhesion, 0.9, 2.0, "tyre-road friction coefficient"),
+    NUM("air_density_kg_m3", api_vehicle, air_density_kg_m3, 1.2, 0.5, 2.0, "air density, kg/m^3"),
+    NUM("aux_power_w", api_vehicle, aux_power_w, 300.0, 0.0, 50000.0, "auxiliary load on the battery, W"),
+    NUM("wind_speed_kmh", api_vehicle, wind_speed_kmh, 0.0, -200.0, 200.0, "wind along the direction of travel (tail wind positive), km/h"),
+    NUM_NULL("speed_limit_kmh", api_vehicle, speed_limit_kmh, 5.0, 600.0, "electronic top-speed limiter, km/h; null: none"),
+};
+static const api_odesc vehicle_desc = {.name = "vehicle", .fields = vehicle_fields,
+                                       .n_fields = ARRAY_LEN(vehicle_fields),
+                                       .check = check_vehicle};
+
+static const api_fdesc battery_fields[] = {
+    INT("cells_series", api_battery, cells_series, 96, 1, 1000, "cells in series"),
+    INT("cells_parallel", api_battery, cells_parallel, 4, 1, 1000, "cells in parallel"),
+    NUM_POS("cell_capacity_ah", api_battery, cell_capacity_ah, 50.0, 2000.0, "cell capacity, Ah"),
+    NUM_POS("cell_mass_kg", api_battery, cell_mass_kg, 0.9, 100.0, "cell mass, kg"),
+    NUM("soc_initial", api_battery, soc_initial, 0.9, 0.0, 1.0, "state of charge at the start"),
+    NUM("soc_min", api_battery, soc_min, 0.05, 0.0, 1.0, "lowest usable state of charge"),
+    NUM("soc_max", api_battery, soc_max, 1.0, 0.0, 1.0, "highest usable state of charge"),
+    SPECIAL("ocv_v", api_battery, ocv_v, dec_ocv, SOC_SCHEMA, "cell open-circuit voltage over SOC, V (default: NMC, MODEL.md 3)"),
+    SPECIAL("r0_ohm", api_battery, r0_ohm, dec_r0, SOC_SCHEMA, "cell ohmic resistance over SOC, ohm"),
+    NUM("rc_resistance_ohm", api_battery, rc_resistance_ohm, 0.0, 0.0, 10.0, "cell RC-branch resistance, ohm (0: Rint model)"),
+    NUM("rc_capacitance_f", api_battery, rc_capacitance_f, 0.0, 0.0, 1e7, "cell RC-branch capacitance, F"),
+    NUM_POS("max_discharge_c_rate", api_battery, max_discharge_c_rate, 5.0, 100.0, "discharge current limit, C"),
+    NUM_POS("max_charge_c_rate", api_battery, max_charge_c_rate, 2.0, 100.0, "charge (regen) current limit, C"),
+    NUM_POS("cell_voltage_min_v", api_battery, cell_voltage_min_v, 2.8, 6.0, "lowest cell terminal voltage, V"),
+    NUM_POS("cell_voltage_max_v", api_battery, cell_voltage_max_v, 4.25, 6.0, "highest cell terminal voltage, V"),
+    {.name = "charge_efficiency", .type = API_F_NUM, .off = offsetof(api_battery, charge_efficiency),
+     .def = 0.90, .lo = 0.5, .hi = 1.0, .desc = "wall to battery efficiency of the charger"},
+};
+static const api_odesc battery_desc = {.name = "battery", .fields = battery_fields,
+                                       .n_fields = ARRAY_LEN(battery_fields),
+                                       .check = check_battery};
+
+static const char *const model_names[] = {"quasi-static", "forward", NULL};
+static const api_fdesc options_fields[] = {
+    ENUM("model", api_options, model, 0, model_names, "quasi-static backward model or forward model with a PI driver"),
+    {.name = "dt_s", .type = API_F_NUM, .off = offsetof(api_options, dt_s), .def = 1.0, .lo = 0.001, .hi = 10.0,
+     .desc = "time step, s; smaller than the cycle's sample interval resamples it"},
+    BOOL("traces", api_options, traces, 0, "return per-step traces"),
+    NUM("front_ratio_min", api_options, front_ratio_min, 0.5, 0.0, 1.0, "lowest front-to-total torque ratio r"),
+    NUM("regen_full_kmh", api_options, regen_full_kmh, 10.0, 0.0, 100.0, "full regenerative braking above, km/h"),
+    NUM("regen_min_kmh", api_options, regen_min_kmh, 3.0, 0.0, 100.0, "no regenerative braking below, km/h"),
+    SPECIAL("gradeability_speeds_kmh", api_options, gradeability_speeds_kmh, dec_grade_speeds,
+            "{\"type\": \"array\", \"items\": {\"type\": \"number\", \"minimum\": 0}, \"minItems\": 1, \"maxItems\": 16, \"default\": [10, 30, 60, 100]}",
+            "speeds at which perf reports gradeability, km/h"),
+};
+static const api_odesc options_desc = {.name = "options", .fields = options_fields,
+                                       .n_fields = ARRAY_LEN(options_fields),
+                                       .check = check_options};
+
+static const api_fdesc spec_fields[] = {
+    SPECIAL("name", api_spec, name, dec_name, "{\"type\": \"string\", \"minLength\": 1, \"maxLength\": 63, \"default\": \"custom\"}", "name of the vehicle or study"),
+    {.name = "vehicle", .type = API_F_OBJ, .off = offsetof(api_spec, vehicle), .required = true, .sub = &vehicle_desc},
+    {.name = "front", .type = API_F_OBJ, .off = offsetof(api_spec, front), .required = true, .sub = &axle_desc},
+    {.name = "rear", .type = API_F_OBJ, .off = offsetof(api_spec, rear), .sub = &axle_desc,
+     .desc = "omitted: the same as front"},
+    {.name = "battery", .type = API_F_OBJ, .off = offsetof(api_spec, battery), .sub = &battery_desc},
+    SPECIAL("cycle", api_spec, cycle, dec_cycle,
+            "{\"oneOf\": [{\"type\": \"string\"}, {\"type\": \"object\", \"additionalProperties\": false, \"properties\": {\"name\": {\"type\": \"string\"}, \"time_s\": {\"type\": \"array\", \"items\": {\"type\": \"number\"}}, \"speed_kmh\": {\"type\": \"array\", \"items\": {\"type\": \"number\"}}, \"grade_pct\": {\"type\": \"array\", \"items\": {\"type\": \"number\"}}, \"csv\": {\"type\": \"string\"}}}], \"default\": \"wltc_class3b\"}",
+            "a built-in cycle name, arrays of time, speed and optional grade, or CSV text"),
+    SPECIAL("strategies", api_spec, strategies, dec_strategies,
+            "{\"type\": \"array\", \"items\": {\"enum\": [\"ED\", \"SA\", \"CA\", \"ICA\", \"OPT\"]}, \"minItems\": 1, \"uniqueItems\": true}",
+            "torque distribution strategies to compare; default all five"),
+    {.name = "options", .type = API_F_OBJ, .off = offsetof(api_spec, options), .sub = &options_desc},
+};
+static const api_odesc spec_desc = {.name = "spec", .fields = spec_fields,
+                                    .n_fields = ARRAY_LEN(spec_fields),
+                                    .desc = "an evtorque vehicle spec (DESIGN.md \"The spec\"); "
+                                            "any object may be {\"preset\": NAME, ...overrides}"};
+
+/* ---------- presets ---------- */
+
+#define PRESET_DEPTH_MAX 8
+
+/* Deep merge of over into base (both objects): objects merge key by key, unless the override
+ * names a preset of its own, which replaces the whole object; anything else is replaced. */
+static int merge_into(cJSON *base, const cJSON *over)
+{
+    for (const cJSON *c = over->child; c; c = c->next) {
+        cJSON *b = cJSON_GetObjectItemCaseSensitive(base, c->string);
+        if (b && cJSON_IsObject(b) && cJSON_IsObject(c) &&
+            !cJSON_GetObjectItemCaseSensitive(c, "preset")) {
+            if (merge_into(b, c))
+                return -1;
+            continue;
+        }
+        cJSON *dup = cJSON_Duplicate(c, 1);
+        if (!dup)
+            return -1;
+        if (b)
+            cJSON_ReplaceItemInObjectCaseSensitive(base, c->string, dup);
+        else if (!cJSON_AddItemToObject(base, c->string, dup)) {
+            cJSON_Delete(dup);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* The JSON a preset gives for an object of kind ("spec", "vehicle", "drivetrain", "motor",
+ * "inverter", "gearbox", "battery"), or NULL if that preset has no such part. New cJSON. */
+static cJSON *preset_part(const api_preset *p, const char *kind)
+{
+    static const struct {
+        const char *kind;
+        api_preset_kind from;
+        const char *member; /* NULL: the whole preset */
+    } parts[] = {
+        {"spec", API_KIND_VEHICLE, NULL},          {"vehicle", API_KIND_VEHICLE, "vehicle"},
+        {"battery", API_KIND_VEHICLE, "battery"},  {"battery", API_KIND_BATTERY, NULL},
+        {"drivetrain", API_KIND_DRIVETRAIN, NULL}, {"motor", API_KIND_DRIVETRAIN, "motor"},
+        {"gearbox", API_KIND_DRIVETRAIN, "gearbox"}, {"inverter", API_KIND_DRIVETRAIN, "inverter"},
+        {"inverter", API_KIND_INVERTER, NULL},
+    };
+    for (size_t i = 0; i < ARRAY_LEN(parts); i++) {
+        if (strcmp(parts[i].kind, kind) || parts[i].from != p->kind)
+            continue;
+        cJSON *whole = cJSON_Parse(p->json);
+        if (!whole || !parts[i].member)
+            return whole;
+        cJSON *part = cJSON_DetachItemFromObjectCaseSensitive(whole, parts[i].member);
+        cJSON_Delete(whole);
+        return part;
+    }
+    return NULL;
+}
+
+static int unknown_preset(const char *kind, const cJSON *name, const char *path, api_error *err)
+{
+    char list[400] = "", ppath[256], v[64];
+    for (size_t i = 0; i < api_preset_count(); i++) {
+        const api_preset *p = api_preset_at(i);
+        cJSON *part = preset_part(p, kind);
+        if (part)
+            snprintf(list + strlen(list), sizeof list - strlen(list), "%s%s", list[0] ? ", " : "",
+                     p->name);
+        cJSON_Delete(part);
+    }
+    api_path_join(ppath, sizeof ppath, path, "preset");
+    return api_fail(err, 422, "unknown_preset", ppath, "%s: %s is not a %s preset; expected one "
+                    "of: %s", ppath, api_value_repr(name, v, sizeof v), kind, list);
+}
+
+/* Replace {"preset": NAME, ...overrides} in place by the preset merged with the overrides,
+ * until no preset key is left at this level. */
+static int expand_here(cJSON *obj, const char *kind, const char *path, api_error *err)
+{
+    for (int depth = 0; cJSON_IsObject(obj); depth++) {
+        cJSON *name = cJSON_GetObjectItemCaseSensitive(obj, "preset");
+        if (!name)
+            return 0;
+        const api_preset *p = cJSON_IsString(name) ? api_preset_find(name->valuestring) : NULL;
+        cJSON *base = p ? preset_part(p, kind) : NULL;
+        if (!base)
+            return unknown_preset(kind, name, path, err);
+        if (depth >= PRESET_DEPTH_MAX) {
+            cJSON_Delete(base);
+            return api_fail(err, 422, "preset_loop", path, "%s: presets nest deeper than %d",
+                            path, PRESET_DEPTH_MAX);
+        }
+        cJSON_DeleteItemFromObjectCaseSensitive(obj, "preset");
+        if (merge_into(base, obj)) {
+            cJSON_Delete(base);
+            return api_fail(err, 500, "out_of_memory", path, "out of memory");
+        }
+        /* Move the merged members into obj. */
+        while (obj->child)
+            cJSON_Delete(cJSON_DetachItemViaPointer(obj, obj->child));
+        while (base->child) {
+            cJSON *c = cJSON_DetachItemViaPointer(base, base->child);
+            cJSON_AddItemToObject(obj, c->string, c);
+        }
+        cJSON_Delete(base);
+    }
+    return 0;
+}
+
+/* Expand presets in obj (of kind) and in the members that may hold presets of their own. */
+static int expand(cJSON *obj, const char *kind, const char *path, api_error *err)
+{
+    static const struct {
+        const char *parent, *member, *kind;
+    } nested[] = {
+        {"spec", "vehicle", "vehicle"},     {"spec", "front", "axle"},
+        {"spec", "rear", "axle"},           {"spec", "battery", "battery"},
+        {"axle", "drivetrain", "drivetrain"}, {"drivetrain", "motor", "motor"},
+        {"drivetrain", "inverter", "inverter"}, {"drivetrain", "gearbox", "gearbox"},
+    };
+    if (strcmp(kind, "axle") != 0 && expand_here(obj, kind, path, err))
+        return -1;
+    if (!cJSON_IsObject(obj))
+        return 0;
+    if (strcmp(kind, "spec") == 0 && !cJSON_GetObjectItemCaseSensitive(obj, "rear")) {
+        const cJSON *front = cJSON_GetObjectItemCaseSensitive(obj, "front");
+        if (front)
+            cJSON_AddItemToObject(obj, "rear", cJSON_Duplicate(front, 1));
+    }
+    for (size_t i = 0; i < ARRAY_LEN(nested); i++) {
+        if (strcmp(nested[i].parent, kind) != 0)
+            continue;
+        cJSON *m = cJSON_GetObjectItemCaseSensitive(obj, nested[i].member);
+        char mpath[256];
+        if (m && expand(m, nested[i].kind, api_path_join(mpath, sizeof mpath, path,
+                                                          nested[i].member), err))
+            return -1;
+    }
+    return 0;
+}
+
+/* ---------- entry points ---------- */
+
+cJSON *api_json_parse(const char *text, size_t len, api_error *err)
+{
+    const char *end = NULL;
+    if (len == 0)
+        return api_fail(err, 400, "bad_json", "", "empty body: expected a JSON object"), NULL;
+    cJSON *doc = cJSON_ParseWithLengthOpts(text, len, &end, 0);
+    if (doc) {
+        /* Only white space may follow the document. */
+        while (end && (size_t)(end - text) < len && strchr(" \t\r\n", *end) && *end)
+            end++;
+        if (end && (size_t)(end - text) < len) {
+            cJSON_Delete(doc);
+            doc = NULL;
+        }
+    }
+    if (doc)
+        return doc;
+    size_t off = end ? (size_t)(end - text) : 0, line = 1, col = 1;
+    for (size_t i = 0; i < off && i < len; i++) {
+        if (text[i] == '\n') {
+            line++;
+            col = 1;
+        } else {
+            col++;
+        }
+    }
+    api_fail(err, 400, "bad_json", "", "malformed JSON at line %zu, column %zu", line, col);
+    return NULL;
+}
+
+void api_spec_free(api_spec *s)
+{
+    if (!s)
+        return;
+    api_axle *axles[] = {&s->front, &s->rear};
+    for (size_t i = 0; i < 2; i++) {
+        free(axles[i]->drivetrain.motor.losses.values);
+        axles[i]->drivetrain.motor.losses.values = NULL;
+    }
+    free(s->cycle.time_s);
+    free(s->cycle.speed_m_s);
+    free(s->cycle.grade_rad);
+    s->cycle.time_s = s->cycle.speed_m_s = s->cycle.grade_rad = NULL;
+    cJSON_Delete(s->normalized);
+    s->normalized = NULL;
+}
+
+int api_spec_decode(const cJSON *doc, api_spec *out, api_error *err)
+{
+    memset(out, 0, sizeof *out);
+    if (!cJSON_IsObject(doc))
+        return api_fail(err, 422, "wrong_type", "", "the spec must be a JSON object");
+    cJSON *work = cJSON_Duplicate(doc, 1);
+    if (!work)
+        return api_fail(err, 500, "out_of_memory", "", "out of memory");
+    cJSON *norm = NULL;
+    int rc = expand(work, "spec", "", err);
+    if (rc == 0)
+        rc = api_decode_object(work, &spec_desc, out, "", &norm, err);
+    cJSON_Delete(work);
+    if (rc) {
+        api_spec_free(out);
+        memset(out, 0, sizeof *out);
+        return -1;
+    }
+    out->normalized = norm;
+    return 0;
+}
+
+int api_spec_parse(const char *text, size_t len, api_spec *out, api_error *err)
+{
+    memset(out, 0, sizeof *out);
+    cJSON *doc = api_json_parse(text, len, err);
+    if (!doc)
+        return -1;
+    const int rc = api_spec_decode(doc, out, err);
+    cJSON_Delete(doc);
+    return rc;
+}
+
+int api_axle_drivetrains(const api_axle *a)
+{
+    return a->layout == API_LAYOUT_INDEPENDENT ? 2 : a->layout == API_LAYOUT_AXLE ? 1 : 0;
+}
+
+static void vehicle_core_params(const api_vehicle *v, veh_params *p)
+{
+    *p = (veh_params){
+        .mass_kg = v->mass_kg + v->payload_kg,
+        .wheel_radius_m = v->wheel_radius_m,
+        .wheelbase_m = v->wheelbase_m,
+        .cg_to_front_m = v->cg_to_front_m,
+        .cg_height_m = v->cg_height_m,
+        .track_m = v->track_m,
+        .road_model = v->has_road_load ? VEH_ROAD_COASTDOWN : VEH_ROAD_COEFFICIENTS,
+        .drag_coefficient = v->has_road_load ? 0.0 : v->drag_coefficient,
+        .frontal_area_m2 = v->has_road_load ? 0.0 : v->frontal_area_m2,
+        .rolling_f0 = v->has_road_load ? 0.0 : v->rolling_resistance,
+        .rolling_f2_s2_m2 = v->has_road_load ? 0.0 : v->rolling_resistance_speed_s2_m2,
+        .coast_a_n = v->has_road_load ? v->road_load.a_n : 0.0,
+        .coast_b_n_s_m = v->has_road_load ? v->road_load.b_n_per_mps : 0.0,
+        .coast_c_n_s2_m2 = v->has_road_load ? v->road_load.c_n_per_mps2 : 0.0,
+        .air_density_kg_m3 = v->air_density_kg_m3,
+        .wind_speed_m_s = ev_kmh_to_m_s(v->wind_speed_kmh),
+        .inertia_front_kg_m2 = 2.0 * v->wheel_inertia_kgm2,
+        .inertia_rear_kg_m2 = 2.0 * v->wheel_inertia_kgm2,
+        .adhesion = v->adhesion,
+    };
+}
+
+/* Rotating inertia of an axle's drivetrains seen at the wheels: (J_rotor + J_gear) i^2 each. */
+static double drivetrain_inertia(const api_axle *a)
+{
+    const api_drivetrain *d = &a->drivetrain;
+    const double i = d->gearbox.ratio;
+    return api_axle_drivetrains(a) * (d->motor.rotor_inertia_kgm2 + d->gearbox.inertia_kgm2) * i * i;
+}
+
+void api_spec_vehicle_params(const api_spec *s, veh_params *out)
+{
+    vehicle_core_params(&s->vehicle, out);
+    out->inertia_front_kg_m2 += drivetrain_inertia(&s->front);
+    out->inertia_rear_kg_m2 += drivetrain_inertia(&s->rear);
+}
+
+void api_spec_cycle_trace(const api_spec *s, cyc_trace *out)
+{
+    if (s->cycle.builtin) {
+        *out = *s->cycle.builtin;
+        return;
+    }
+    *out = (cyc_trace){.name = s->cycle.name, .title = "", .n = s->cycle.n,
+                       .time_s = s->cycle.time_s, .speed_m_s = s->cycle.speed_m_s,
+                       .grade_rad = s->cycle.grade_rad};
+}
+
+cJSON *api_spec_schema(void)
+{
+    cJSON *s = api_odesc_schema(&spec_desc);
+    cJSON_AddStringToObject(s, "$schema", "https://json-schema.org/draft/2020-12/schema");
+    cJSON_AddStringToObject(s, "$id", "evtorque/spec.json");
+    return s;
+}
+
+/* Normalise a preset of any kind through the decoder of its kind. */
+cJSON *api_preset_get(const char *name, api_error *err)
+{
+    const api_preset *p = api_preset_find(name);
+    if (!p) {
+        api_fail(err, 404, "not_found", "", "unknown preset \"%s\"; evtorque presets lists them",
+                 name);
+        return NULL;
+    }
+    static const api_odesc *const descs[] = {&spec_desc, &drivetrain_desc, &inverter_desc,
+                                             &battery_desc};
+    static const char *const kinds[] = {"spec", "drivetrain", "inverter", "battery"};
+    cJSON *doc = cJSON_Parse(p->json), *norm = NULL;
+    union {
+        api_spec spec;
+        api_drivetrain dt;
+        api_inverter inv;
+        api_battery bat;
+    } *dst = calloc(1, sizeof *dst);
+    int rc = doc && dst ? expand(doc, kinds[p->kind], "", err) : -1;
+    if (rc == 0)
+        rc = api_decode_object(doc, descs[p->kind], dst, "", &norm, err);
+    if (dst && p->kind == API_KIND_VEHICLE)
+        api_spec_free(&dst->spec);
+    else if (dst && p->kind == API_KIND_DRIVETRAIN)
+        free(dst->dt.motor.losses.values);
+    free(dst);
+    cJSON_Delete(doc);
+    return rc == 0 ? norm : NULL;
+}
+
+cJSON *api_preset_list(void)
+{
+    cJSON *a = cJSON_CreateArray();
+    for (size_t i = 0; a && i < api_preset_count(); i++) {
+        const api_preset *p = api_preset_at(i);
+        cJSON *o = cJSON_CreateObject();
+        cJSON_AddStringToObject(o, "name", p->name);
+        cJSON_AddStringToObject(o, "kind", api_preset_kind_name(p->kind));
+        cJSON_AddStringToObject(o, "description", p->description);
+        cJSON_AddItemToArray(a, o);
+    }
+    return a;
+}

@@ -1,0 +1,260 @@
+/*
+ * cli_cmds.c - the evtorque commands: read the input, call the JSON layer, print.
+ * Thread-safety: process entry points, single-threaded.
+ */
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "api_cycles.h"
+#include "api_error.h"
+#include "api_perf.h"
+#include "api_spec.h"
+#include "cli.h"
+
+#define CLI_INPUT_MAX (256u << 20) /* largest spec or cycle file read, bytes */
+
+static int print_error(const api_error *err)
+{
+    cJSON *j = api_error_to_json(err);
+    char *s = j ? cJSON_PrintUnformatted(j) : NULL;
+    fprintf(stderr, "%s\n", s ? s : err->message);
+    cJSON_free(s);
+    cJSON_Delete(j);
+    return api_error_exit_code(err);
+}
+
+static int usage_error(const char *fmt, const char *arg)
+{
+    api_error err;
+    char msg[256];
+    snprintf(msg, sizeof msg, fmt, arg ? arg : "");
+    api_fail(&err, 400, "usage", "", "%s", msg);
+    return print_error(&err);
+}
+
+int cli_unknown_command(const char *name)
+{
+    return usage_error("unknown command '%.60s'; see evtorque --help", name);
+}
+
+/* Print a JSON document on stdout and delete it; 0 or 1 if it cannot be printed. */
+static int print_json(cJSON *j)
+{
+    char *s = j ? cJSON_PrintUnformatted(j) : NULL;
+    cJSON_Delete(j);
+    if (!s) {
+        fprintf(stderr, "{\"error\": {\"code\": \"out_of_memory\", \"message\": \"cannot print "
+                        "the result\", \"path\": \"\"}}\n");
+        return 1;
+    }
+    const int ok = fputs(s, stdout) >= 0 && fputc('\n', stdout) != EOF && fflush(stdout) == 0;
+    cJSON_free(s);
+    return ok ? 0 : 1;
+}
+
+/* Read a whole file ("-": stdin). Ownership: malloc'd, NUL-terminated; the caller frees. */
+static char *read_all(const char *path, size_t *len_out, api_error *err)
+{
+    FILE *f = strcmp(path, "-") ? fopen(path, "rb") : stdin;
+    if (!f) {
+        api_fail(err, 400, "io", "", "cannot open %s: %s", path, strerror(errno));
+        return NULL;
+    }
+    size_t cap = 1 << 16, len = 0;
+    char *buf = malloc(cap + 1);
+    while (buf) {
+        const size_t got = fread(buf + len, 1, cap - len, f);
+        len += got;
+        if (len < cap)
+            break;
+        if (cap >= CLI_INPUT_MAX) {
+            free(buf);
+            buf = NULL;
+            api_fail(err, 413, "too_large", "", "%s is larger than %u MiB", path,
+                     CLI_INPUT_MAX >> 20);
+            break;
+        }
+        cap *= 2;
+        char *nb = realloc(buf, cap + 1);
+        if (!nb)
+            free(buf);
+        buf = nb;
+    }
+    if (f != stdin)
+        fclose(f);
+    if (!buf) {
+        if (err && !err->code[0])
+            api_fail(err, 500, "out_of_memory", "", "out of memory reading %s", path);
+        return NULL;
+    }
+    buf[len] = '\0';
+    *len_out = len;
+    return buf;
+}
+
+static bool wants_help(int argc, char **argv)
+{
+    for (int i = 0; i < argc; i++)
+        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h"))
+            return true;
+    return false;
+}
+
+/* Read and decode SPEC.json (the only positional argument). */
+static int load_spec(int argc, char **argv, api_spec *spec, api_error *err)
+{
+    const char *path = NULL;
+    for (int i = 0; i < argc; i++) {
+        if (argv[i][0] == '-' && argv[i][1] != '\0')
+            return api_fail(err, 400, "usage", "", "unknown option %s", argv[i]);
+        if (path)
+            return api_fail(err, 400, "usage", "", "one SPEC.json expected, got %s too", argv[i]);
+        path = argv[i];
+    }
+    if (!path)
+        return api_fail(err, 400, "usage", "", "missing SPEC.json (use - for stdin)");
+    size_t len = 0;
+    char *text = read_all(path, &len, err);
+    if (!text)
+        return -1;
+    const int rc = api_spec_parse(text, len, spec, err);
+    free(text);
+    return rc;
+}
+
+int cli_perf(int argc, char **argv)
+{
+    if (wants_help(argc, argv)) {
+        printf("usage: evtorque perf SPEC.json\n\n"
+               "Top speed, 0-100 and 80-120 km/h times and distances, gradeability at the\n"
+               "speeds of options.gradeability_speeds_kmh, steepest standing-start grade and\n"
+               "100-0 km/h braking distance, each with what limited it, and the spec as used.\n");
+        return 0;
+    }
+    api_error err = {0};
+    api_spec spec;
+    if (load_spec(argc, argv, &spec, &err))
+        return print_error(&err);
+    cJSON *out = api_perf_run(&spec, &err);
+    api_spec_free(&spec);
+    return out ? print_json(out) : print_error(&err);
+}
+
+static int print_cycle_csv(const cyc_trace *c)
+{
+    printf(c->grade_rad ? "time_s,speed_kmh,grade_pct\n" : "time_s,speed_kmh\n");
+    for (size_t k = 0; k < c->n; k++) {
+        printf("%.17g,%.17g", c->time_s[k], ev_m_s_to_kmh(c->speed_m_s[k]));
+        if (c->grade_rad)
+            printf(",%.17g", ev_grade_rad_to_pct(c->grade_rad[k]));
+        printf("\n");
+    }
+    return fflush(stdout) == 0 ? 0 : 1;
+}
+
+/* A user cycle from a CSV or JSON file, decoded as the spec's "cycle" would be. */
+static int cycle_file(const char *path, bool csv)
+{
+    api_error err = {0};
+    size_t len = 0;
+    char *text = read_all(path, &len, &err);
+    if (!text)
+        return print_error(&err);
+    const size_t plen = strlen(path);
+    const bool is_csv = plen > 4 && !strcmp(path + plen - 4, ".csv");
+    cJSON *item = is_csv ? cJSON_CreateObject() : api_json_parse(text, len, &err);
+    if (is_csv && item)
+        cJSON_AddStringToObject(item, "csv", text);
+    free(text);
+    if (!item)
+        return print_error(&err);
+    cJSON *doc = cJSON_CreateObject();
+    cJSON_AddItemToObject(doc, "cycle", item);
+    api_cycle cyc = {0};
+    cJSON *norm = NULL;
+    extern int api_cycle_decode(const cJSON *, api_cycle *, const char *, cJSON **, api_error *);
+    int rc = api_cycle_decode(item, &cyc, "/cycle", &norm, &err);
+    cJSON_Delete(doc);
+    cJSON_Delete(norm);
+    if (rc == 0) {
+        const cyc_trace t = {.name = cyc.name, .title = "", .n = cyc.n, .time_s = cyc.time_s,
+                             .speed_m_s = cyc.speed_m_s, .grade_rad = cyc.grade_rad};
+        const cyc_trace *tp = cyc.builtin ? cyc.builtin : &t;
+        rc = csv ? print_cycle_csv(tp) : print_json(api_cycle_json(tp, true));
+    } else {
+        rc = print_error(&err);
+    }
+    free(cyc.time_s);
+    free(cyc.speed_m_s);
+    free(cyc.grade_rad);
+    return rc;
+}
+
+int cli_cycles(int argc, char **argv)
+{
+    if (wants_help(argc, argv)) {
+        printf("usage: evtorque cycles [NAME|FILE.csv|FILE.json] [--csv]\n\n"
+               "Without NAME: the built-in cycles with duration, distance, max and mean speed\n"
+               "and idle time. With NAME: that cycle with its time_s and speed_kmh arrays.\n"
+               "A FILE (CSV with header time_s,speed_kmh[,grade_pct], or JSON as the spec's\n"
+               "\"cycle\") is checked and described the same way. --csv prints the trace.\n");
+        return 0;
+    }
+    const char *name = NULL;
+    bool csv = false;
+    for (int i = 0; i < argc; i++) {
+        if (!strcmp(argv[i], "--csv"))
+            csv = true;
+        else if (argv[i][0] == '-' && argv[i][1])
+            return usage_error("unknown option %.60s", argv[i]);
+        else if (name)
+            return usage_error("one cycle name expected, got %.60s too", argv[i]);
+        else
+            name = argv[i];
+    }
+    if (!name)
+        return print_json(api_cycle_list());
+    if (strchr(name, '.') || strchr(name, '/') || !strcmp(name, "-"))
+        return cycle_file(name, csv);
+    api_error err = {0};
+    const cyc_trace *c = cyc_builtin_find(name);
+    if (c && csv)
+        return print_cycle_csv(c);
+    cJSON *j = api_cycle_get(name, &err);
+    if (!j)
+        return print_error(&err);
+    return print_json(j);
+}
+
+int cli_presets(int argc, char **argv)
+{
+    if (wants_help(argc, argv)) {
+        printf("usage: evtorque presets [NAME]\n\n"
+               "Without NAME: every built-in preset with its kind (vehicle, drivetrain,\n"
+               "inverter, battery) and a description. With NAME: the preset as a complete,\n"
+               "normalised object, every default filled in. A drivetrain preset's name also\n"
+               "names its motor and gearbox (\"motor\": {\"preset\": \"pmsm-80kw\"}).\n");
+        return 0;
+    }
+    if (argc == 0)
+        return print_json(api_preset_list());
+    if (argc > 1 || argv[0][0] == '-')
+        return usage_error("usage: evtorque presets [NAME]%s", "");
+    api_error err = {0};
+    cJSON *j = api_preset_get(argv[0], &err);
+    return j ? print_json(j) : print_error(&err);
+}
+
+int cli_schema(int argc, char **argv)
+{
+    if (wants_help(argc, argv)) {
+        printf("usage: evtorque schema [spec]\n\nThe JSON Schema (2020-12) of the spec, made "
+               "from the decoder's own field tables.\n");
+        return 0;
+    }
+    if (argc > 1 || (argc == 1 && strcmp(argv[0], "spec")))
+        return usage_error("unknown schema '%.60s'; known: spec", argc ? argv[0] : "");
+    return print_json(api_spec_schema());
+}
