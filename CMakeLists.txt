@@ -80,7 +80,8 @@ add_executable(test_spec tests/api/test_spec.c)
 target_include_directories(test_spec PRIVATE tests)
 target_link_libraries(test_spec PRIVATE evapi ev_flags)
 add_test(NAME api.spec COMMAND test_spec)
-add_test(NAME cli.contract COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tests/api/test_cli.sh
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME cli.contract COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/tests/api/test_cli.py
   $<TARGET_FILE:evtorque> ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_executable(bench_core tests/bench/bench_core.c)

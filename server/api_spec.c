@@ -520,9 +520,8 @@ static int check_battery(void *dst, const char *path, cJSON *norm, api_error *er
     for (size_t i = 1; i < b->ocv_v.n; i++)
         if (b->ocv_v.value[i] < b->ocv_v.value[i - 1]) {
             char q[256];
-            api_path_join(q, sizeof q, path, "ocv_v");
-            return api_fail(err, 422, "not_increasing", api_path_index(p, sizeof p,
-                            api_path_join(q, sizeof q, q, "value"), i),
+            snprintf(q, sizeof q, "%s/ocv_v/value", path);
+            return api_fail(err, 422, "not_increasing", api_path_index(p, sizeof p, q, i),
                             "%s: open-circuit voltage %g V falls below %g V as SOC rises", p,
                             b->ocv_v.value[i], b->ocv_v.value[i - 1]);
         }
@@ -952,11 +951,39 @@ void api_spec_free(api_spec *s)
     s->normalized = NULL;
 }
 
+/* A key twice in any object of the document (before presets merge them away). */
+static int reject_duplicates(const cJSON *node, const char *path, api_error *err)
+{
+    char p[256];
+    size_t index = 0;
+    for (const cJSON *c = node->child; c; c = c->next, index++) {
+        const bool keyed = cJSON_IsObject(node);
+        if (keyed)
+            for (const cJSON *d = c->next; d; d = d->next)
+                if (strcmp(c->string, d->string) == 0)
+                    return api_fail(err, 422, "duplicate_key",
+                                    api_path_join(p, sizeof p, path, c->string),
+                                    "key \"%s\" appears twice in %s", c->string,
+                                    path[0] ? path : "the spec");
+        if ((cJSON_IsObject(c) || cJSON_IsArray(c)) && c->child) {
+            if (keyed)
+                api_path_join(p, sizeof p, path, c->string);
+            else
+                api_path_index(p, sizeof p, path, index);
+            if (reject_duplicates(c, p, err))
+                return -1;
+        }
+    }
+    return 0;
+}
+
 int api_spec_decode(const cJSON *doc, api_spec *out, api_error *err)
 {
     memset(out, 0, sizeof *out);
     if (!cJSON_IsObject(doc))
         return api_fail(err, 422, "wrong_type", "", "the spec must be a JSON object");
+    if (reject_duplicates(doc, "", err))
+        return -1;
     cJSON *work = cJSON_Duplicate(doc, 1);
     if (!work)
         return api_fail(err, 500, "out_of_memory", "", "out of memory");

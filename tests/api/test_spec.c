@@ -1,2 +1,344 @@
+/*
+ * test_spec.c - the spec decoder (DESIGN.md "The spec"): a table of bad specs, each with the
+ * JSON Pointer its error must name; presets, overrides and defaults; the normalised echo
+ * decodes back to itself; conversion to the core's SI parameters against hand values.
+ */
+#include <stdlib.h>
+
+#include "api_spec.h"
 #include "check.h"
-int main(void){CHECK(1);return CHECK_DONE();}
+
+#define Q "{\"preset\": \"quad-suv\", "
+#define FD "\"front\": {\"drivetrain\": "
+#define POLY_DT(losses)                                                                    \
+    "{\"name\": \"t\", \"vehicle\": {\"mass_kg\": 2000, \"wheel_radius_m\": 0.3, "          \
+    "\"wheelbase_m\": 2.7, \"cg_to_front_m\": 1.3, \"cg_height_m\": 0.5, "                  \
+    "\"drag_coefficient\": 0.3, \"frontal_area_m2\": 2.2, \"rolling_resistance\": 0.01}, "  \
+    "\"front\": {\"layout\": \"independent\", \"drivetrain\": {\"motor\": {\"peak_torque_nm\": " \
+    "200, \"peak_power_w\": 80000, \"max_speed_rpm\": 16000, \"losses\": " losses "}, "     \
+    "\"gearbox\": {\"ratio\": 10}}}}"
+#define TABLE_AXES "\"speed_rpm\": [0, 5000, 10000], \"torque_nm\": [-100, 0, 100], "
+
+typedef struct bad_case {
+    const char *json;
+    const char *path; /* JSON Pointer the error must name */
+    int http;
+} bad_case;
+
+static const bad_case bad[] = {
+    {Q "\"vehicle\": {\"mass_kg\": 0}}", "/vehicle/mass_kg", 422},
+    {Q "\"vehicle\": {\"mass_kg\": -5}}", "/vehicle/mass_kg", 422},
+    {Q "\"vehicle\": {\"mass_kg\": \"heavy\"}}", "/vehicle/mass_kg", 422},
+    {Q "\"vehicle\": {\"mass_kg\": 1e999}}", "/vehicle/mass_kg", 422},
+    {Q "\"vehicle\": {\"mass_kg\": null}}", "/vehicle/mass_kg", 422},
+    {Q "\"vehicle\": {\"wheel_radius_m\": 50}}", "/vehicle/wheel_radius_m", 422},
+    {Q "\"vehicle\": {\"mass_kgs\": 5}}", "/vehicle/mass_kgs", 422},
+    {Q "\"vehical\": {}}", "/vehical", 422},
+    {Q "\"vehicle\": {\"cg_to_front_m\": 3.0}}", "/vehicle/cg_to_front_m", 422},
+    {Q "\"vehicle\": {\"adhesion\": 0}}", "/vehicle/adhesion", 422},
+    {Q "\"vehicle\": {\"drag_coefficient\": -0.3}}", "/vehicle/drag_coefficient", 422},
+    {Q "\"vehicle\": {\"payload_kg\": -1}}", "/vehicle/payload_kg", 422},
+    {Q "\"vehicle\": {\"wind_speed_kmh\": 500}}", "/vehicle/wind_speed_kmh", 422},
+    {Q "\"vehicle\": {\"cg_height_m\": 2.99}}", "/vehicle/cg_height_m", 422},
+    {Q "\"vehicle\": {\"road_load\": {\"a_n\": -1}}}", "/vehicle/road_load/a_n", 422},
+    {Q "\"vehicle\": {\"road_load\": {\"a\": 1}}}", "/vehicle/road_load/a", 422},
+    {Q "\"vehicle\": {\"drag_coefficient\": null}}", "/vehicle/drag_coefficient", 422},
+    {Q "\"front\": {\"layout\": \"tandem\"}}", "/front/layout", 422},
+    {Q FD "{\"preset\": \"pmsm-90kw\"}}}", "/front/drivetrain/preset", 422},
+    {Q FD "5}}", "/front/drivetrain", 422},
+    {Q FD "{\"motor\": {\"peak_torque_nm\": 0}}}}", "/front/drivetrain/motor/peak_torque_nm", 422},
+    {Q FD "{\"motor\": {\"technology\": \"dc\"}}}}", "/front/drivetrain/motor/technology", 422},
+    {Q FD "{\"motor\": {\"peak_power_w\": 1e9}}}}", "/front/drivetrain/motor/peak_power_w", 422},
+    {Q FD "{\"motor\": {\"max_speed_rpm\": 1000}}}}", "/front/drivetrain/motor/peak_power_w", 422},
+    {Q FD "{\"motor\": {\"continuous_torque_nm\": 500}}}}",
+     "/front/drivetrain/motor/continuous_torque_nm", 422},
+    {Q FD "{\"motor\": {\"losses\": {\"model\": \"magic\"}}}}}",
+     "/front/drivetrain/motor/losses/model", 422},
+    {Q FD "{\"motor\": {\"losses\": {\"model\": \"physical\", \"terms\": [[0, 0, 1]]}}}}}",
+     "/front/drivetrain/motor/losses/terms", 422},
+    {POLY_DT("{\"model\": \"polynomial\", \"terms\": [[4, 0, 1]]}"),
+     "/front/drivetrain/motor/losses/terms/0", 422},
+    {POLY_DT("{\"model\": \"polynomial\", \"terms\": [[0, 1]]}"),
+     "/front/drivetrain/motor/losses/terms/0", 422},
+    {POLY_DT("{\"model\": \"polynomial\"}"), "/front/drivetrain/motor/losses/terms", 422},
+    {POLY_DT("{\"model\": \"polynomial\", \"terms\": [[0, 0, 1]], \"idle_terms\": [[0, 0, 1]]}"),
+     "/front/drivetrain/motor/losses/idle_terms/0", 422},
+    {POLY_DT("{\"model\": \"table\", \"speed_rpm\": [0, 5000, 5000], \"torque_nm\": [-100, 0, 100], "
+             "\"loss_w\": [[1, 1, 1], [1, 1, 1], [1, 1, 1]]}"),
+     "/front/drivetrain/motor/losses/speed_rpm/2", 422},
+    {POLY_DT("{\"model\": \"table\", " TABLE_AXES "\"loss_w\": [[1, 1, 1], [1, null, 1], [1, 1, 1]]}"),
+     "/front/drivetrain/motor/losses/loss_w/1/1", 422},
+    {POLY_DT("{\"model\": \"table\", " TABLE_AXES "\"loss_w\": [[1, 1, 1], [1, -1, 1], [1, 1, 1]]}"),
+     "/front/drivetrain/motor/losses/loss_w/1/1", 422},
+    {POLY_DT("{\"model\": \"table\", " TABLE_AXES "\"loss_w\": [[1, 1, 1], [1, 1, 1]]}"),
+     "/front/drivetrain/motor/losses/loss_w", 422},
+    {POLY_DT("{\"model\": \"efficiency_table\", " TABLE_AXES
+             "\"efficiency\": [[0.9, 1.2, 0.9], [0.9, 0.9, 0.9], [0.9, 0.9, 0.9]]}"),
+     "/front/drivetrain/motor/losses/efficiency/0/1", 422},
+    {POLY_DT("{\"model\": \"efficiency_table\", " TABLE_AXES
+             "\"efficiency\": [[0.9, 0.9, 0.9], [0.9, 0.9], [0.9, 0.9, 0.9]]}"),
+     "/front/drivetrain/motor/losses/efficiency/1", 422},
+    {POLY_DT("{\"model\": \"efficiency_table\", " TABLE_AXES
+             "\"efficiency\": [[0.9, 0.0, 0.9], [0.9, 0.9, 0.9], [0.9, 0.9, 0.9]]}"),
+     "/front/drivetrain/motor/losses/efficiency/0/1", 422},
+    {POLY_DT("{\"model\": \"table\", " TABLE_AXES "\"loss_w\": [[1, 1, 1], [1, 1, 1], [1, 1, 1]], "
+             "\"idle_loss_w\": [1, 2]}"),
+     "/front/drivetrain/motor/losses/idle_loss_w", 422},
+    {Q FD "{\"inverter\": {\"model\": \"gto\"}}}}", "/front/drivetrain/inverter/model", 422},
+    {Q FD "{\"inverter\": {\"model\": \"constant\", \"efficiency\": 1.5}}}}",
+     "/front/drivetrain/inverter/efficiency", 422},
+    {Q FD "{\"inverter\": {\"model\": \"igbt\", \"efficiency\": 0.97}}}}",
+     "/front/drivetrain/inverter/efficiency", 422},
+    {Q "\"rear\": {\"drivetrain\": {\"gearbox\": {\"ratio\": 0}}}}", "/rear/drivetrain/gearbox/ratio", 422},
+    {Q "\"rear\": {\"drivetrain\": {\"gearbox\": {\"spin_loss_nm\": [0.1]}}}}",
+     "/rear/drivetrain/gearbox/spin_loss_nm", 422},
+    {Q "\"rear\": {\"drivetrain\": {\"gearbox\": {\"mesh_efficiency\": 1.1}}}}",
+     "/rear/drivetrain/gearbox/mesh_efficiency", 422},
+    {Q "\"rear\": {\"drivetrain\": {\"gearbox\": {\"decoupler\": \"yes\"}}}}",
+     "/rear/drivetrain/gearbox/decoupler", 422},
+    {Q "\"battery\": {\"cells_series\": 96.5}}", "/battery/cells_series", 422},
+    {Q "\"battery\": {\"soc_initial\": 1.5}}", "/battery/soc_initial", 422},
+    {Q "\"battery\": {\"soc_min\": 0.95}}", "/battery/soc_initial", 422},
+    {Q "\"battery\": {\"ocv_v\": {\"soc\": [0, 0.5, 1], \"value\": [3.5, 3.4, 4.2]}}}",
+     "/battery/ocv_v/value/1", 422},
+    {Q "\"battery\": {\"ocv_v\": {\"soc\": [0.1, 0.5, 1], \"value\": [3.5, 3.7, 4.2]}}}",
+     "/battery/ocv_v/soc", 422},
+    {Q "\"battery\": {\"preset\": \"pmsm-80kw\"}}", "/battery/preset", 422},
+    {Q "\"cycle\": \"wltc_class4\"}", "/cycle", 422},
+    {Q "\"cycle\": 7}", "/cycle", 422},
+    {Q "\"cycle\": {\"time_s\": [0, 1, 2], \"speed_kmh\": [0, 1]}}", "/cycle/speed_kmh", 422},
+    {Q "\"cycle\": {\"time_s\": [0, 1, 2], \"speed_kmh\": [0, -1, 0]}}", "/cycle/speed_kmh/1", 422},
+    {Q "\"cycle\": {\"time_s\": [0, 1, 1], \"speed_kmh\": [0, 1, 0]}}", "/cycle/time_s/2", 422},
+    {Q "\"cycle\": {\"time_s\": [0, 1], \"speed_kmh\": [0, 0], \"grade\": [0, 0]}}", "/cycle/grade", 422},
+    {Q "\"cycle\": {\"csv\": \"time_s,speed_kmh\\n0,0\\n1,abc\\n\"}}", "/cycle/csv", 422},
+    {Q "\"cycle\": {\"csv\": \"t,v\\n0,0\\n\"}}", "/cycle/csv", 422},
+    {Q "\"strategies\": [\"ED\", \"XX\"]}", "/strategies/1", 422},
+    {Q "\"strategies\": [\"ED\", \"ED\"]}", "/strategies/1", 422},
+    {Q "\"strategies\": []}", "/strategies", 422},
+    {Q "\"options\": {\"dt_s\": 0}}", "/options/dt_s", 422},
+    {Q "\"options\": {\"front_ratio_min\": 1.5}}", "/options/front_ratio_min", 422},
+    {Q "\"options\": {\"model\": \"sideways\"}}", "/options/model", 422},
+    {Q "\"options\": {\"regen_min_kmh\": 20}}", "/options/regen_min_kmh", 422},
+    {Q "\"name\": 5}", "/name", 422},
+    {Q "\"vehicle\": {\"mass_kg\": 2000, \"mass_kg\": 2100}}", "/vehicle/mass_kg", 422},
+    {"{\"preset\": \"quad-suv2\"}", "/preset", 422},
+    {"{\"preset\": 5}", "/preset", 422},
+    {"{\"name\": \"x\"}", "/vehicle", 422},
+    {"[]", "", 422},
+    {"{\"preset\": \"quad-suv\",", "", 400},
+    {"", "", 400},
+    {"{} {}", "", 400},
+};
+
+static void every_bad_spec_names_its_json_path(void)
+{
+    const size_t n = sizeof bad / sizeof bad[0];
+    CHECK(n >= 30);
+    for (size_t i = 0; i < n; i++) {
+        api_spec s;
+        api_error err = {0};
+        const int rc = api_spec_parse(bad[i].json, strlen(bad[i].json), &s, &err);
+        const bool ok = rc == -1 && strcmp(err.path, bad[i].path) == 0 && err.http == bad[i].http;
+        if (!ok)
+            printf("  case %zu: rc %d http %d path '%s' (want '%s' %d): %s\n", i, rc, err.http,
+                   err.path, bad[i].path, bad[i].http, err.message);
+        CHECK(ok);
+        CHECK(rc == 0 || (err.message[0] != '\0' && err.code[0] != '\0'));
+        CHECK(s.normalized == NULL);
+        api_spec_free(&s);
+    }
+}
+
+static cJSON *at(const cJSON *root, const char *p1, const char *p2, const char *p3)
+{
+    const cJSON *o = cJSON_GetObjectItemCaseSensitive(root, p1);
+    if (p2)
+        o = cJSON_GetObjectItemCaseSensitive(o, p2);
+    if (p3)
+        o = cJSON_GetObjectItemCaseSensitive(o, p3);
+    return (cJSON *)o;
+}
+
+static int parse(const char *json, api_spec *s)
+{
+    api_error err = {0};
+    const int rc = api_spec_parse(json, strlen(json), s, &err);
+    if (rc)
+        printf("  unexpected error at '%s': %s\n", err.path, err.message);
+    return rc;
+}
+
+static void a_preset_gives_a_complete_spec_with_every_default_echoed(void)
+{
+    api_spec s;
+    CHECK(parse("{\"preset\": \"quad-suv\"}", &s) == 0);
+    const cJSON *n = s.normalized;
+    CHECK(cJSON_GetNumberValue(at(n, "vehicle", "mass_kg", NULL)) == 2250);
+    CHECK(cJSON_GetNumberValue(at(n, "vehicle", "aux_power_w", NULL)) == 300);
+    CHECK(strcmp(cJSON_GetStringValue(at(n, "front", "layout", NULL)), "independent") == 0);
+    CHECK(cJSON_GetNumberValue(at(n, "battery", "cells_series", NULL)) == 96);
+    CHECK(cJSON_GetNumberValue(at(n, "battery", "charge_efficiency", NULL)) == 0.90);
+    CHECK(strcmp(cJSON_GetStringValue(at(n, "cycle", NULL, NULL)), "wltc_class3b") == 0);
+    CHECK(cJSON_GetArraySize(at(n, "strategies", NULL, NULL)) == 5);
+    CHECK(cJSON_GetNumberValue(at(n, "options", "front_ratio_min", NULL)) == 0.5);
+    CHECK(cJSON_GetNumberValue(at(n, "options", "dt_s", NULL)) == 1.0);
+    const cJSON *motor = at(at(n, "front", "drivetrain", "motor"), NULL, NULL, NULL);
+    (void)motor;
+    CHECK(cJSON_GetNumberValue(at(at(n, "front", "drivetrain", NULL), "motor", "peak_torque_nm", NULL)) == 200);
+    CHECK(strcmp(cJSON_GetStringValue(at(at(n, "front", "drivetrain", NULL), "inverter", "model", NULL)), "igbt") == 0);
+    CHECK(cJSON_GetNumberValue(at(at(n, "front", "drivetrain", NULL), "inverter", "standby_w", NULL)) == 30);
+    CHECK(s.front.drivetrain.motor.technology == API_TECH_PMSM);
+    CHECK(s.cycle.builtin != NULL && s.strategies.n == 5 && s.strategies.v[4] == API_OPT);
+    CHECK(cJSON_GetObjectItemCaseSensitive(n, "preset") == NULL);
+    api_spec_free(&s);
+}
+
+static void overrides_merge_object_by_object(void)
+{
+    api_spec s;
+    CHECK(parse(Q "\"vehicle\": {\"mass_kg\": 2500}, \"front\": {\"drivetrain\": {\"preset\": "
+                  "\"srm-80kw\", \"gearbox\": {\"ratio\": 9}}}}", &s) == 0);
+    CHECK(s.vehicle.mass_kg == 2500);
+    CHECK(s.vehicle.cg_height_m == 0.60); /* kept from the preset */
+    CHECK(s.front.drivetrain.motor.technology == API_TECH_SRM);
+    CHECK(s.front.drivetrain.gearbox.ratio == 9.0);
+    CHECK(s.rear.drivetrain.motor.technology == API_TECH_PMSM);
+    CHECK(s.rear.drivetrain.gearbox.ratio == 10.5);
+    api_spec_free(&s);
+    CHECK(parse(Q FD "{\"motor\": {\"preset\": \"im-80kw\"}}}}", &s) == 0);
+    CHECK(s.front.drivetrain.motor.technology == API_TECH_IM);
+    CHECK(s.front.drivetrain.motor.max_speed_rpm == 15000);
+    CHECK(s.front.drivetrain.gearbox.ratio == 10.5);
+    api_spec_free(&s);
+}
+
+static void layout_none_removes_the_axles_drivetrains(void)
+{
+    api_spec s;
+    CHECK(parse(Q "\"front\": {\"layout\": \"none\"}}", &s) == 0);
+    CHECK(api_axle_drivetrains(&s.front) == 0 && api_axle_drivetrains(&s.rear) == 2);
+    CHECK(at(s.normalized, "front", "drivetrain", NULL) == NULL);
+    api_spec_free(&s);
+}
+
+static void omitted_rear_is_the_same_as_front(void)
+{
+    api_spec s;
+    CHECK(parse(POLY_DT("{\"model\": \"polynomial\", \"terms\": [[0, 0, 150], [1, 1, 0.001]], "
+                        "\"idle_terms\": [[1, 0.5]]}"), &s) == 0);
+    const api_losses *l = &s.rear.drivetrain.motor.losses;
+    CHECK(l->model == API_LOSS_POLYNOMIAL && l->terms.n == 2 && l->idle_terms.n == 1);
+    CHECK(l->terms.t[1].i == 1 && l->terms.t[1].j == 1 && l->terms.t[1].k == 0.001);
+    CHECK(l->idle_terms.t[0].i == 1 && l->idle_terms.t[0].k == 0.5);
+    CHECK(s.rear.drivetrain.inverter.model == API_INV_IGBT);
+    CHECK(s.battery.cells_series == 96 && s.battery.ocv_v.n == 7 && s.battery.ocv_v.value[6] == 4.19);
+    api_spec_free(&s);
+}
+
+static void tables_decode_row_by_speed(void)
+{
+    api_spec s;
+    CHECK(parse(POLY_DT("{\"model\": \"table\", " TABLE_AXES "\"loss_w\": [[1, 2, 3], [4, 5, 6], "
+                        "[7, 8, 9]], \"idle_loss_w\": [0, 10, 20]}"), &s) == 0);
+    const api_losses *l = &s.front.drivetrain.motor.losses;
+    CHECK(l->speed_rpm.n == 3 && l->torque_nm.n == 3 && l->values[1 * 3 + 2] == 6.0);
+    CHECK(l->has_idle && l->idle_loss_w[2] == 20.0);
+    api_spec_free(&s);
+}
+
+static void the_normalised_spec_decodes_to_itself(void)
+{
+    static const char *const specs[] = {
+        "{\"preset\": \"quad-suv\"}", "{\"preset\": \"model3-awd\"}",
+        Q "\"cycle\": {\"name\": \"hill\", \"time_s\": [0, 10, 20], \"speed_kmh\": [0, 36, 0], "
+          "\"grade_pct\": [0, 5, 5]}}",
+        POLY_DT("{\"model\": \"efficiency_table\", " TABLE_AXES "\"efficiency\": [[0.9, 0.9, "
+                "0.9], [0.9, 0.95, 0.9], [0.9, 0.9, 0.9]]}")};
+    for (size_t i = 0; i < sizeof specs / sizeof specs[0]; i++) {
+        api_spec a, b;
+        CHECK(parse(specs[i], &a) == 0);
+        char *text = cJSON_PrintUnformatted(a.normalized);
+        CHECK(parse(text, &b) == 0);
+        CHECK(cJSON_Compare(a.normalized, b.normalized, 1));
+        cJSON_free(text);
+        api_spec_free(&a);
+        api_spec_free(&b);
+    }
+}
+
+static void user_cycles_from_arrays_and_csv_are_converted_to_si(void)
+{
+    api_spec s;
+    CHECK(parse(Q "\"cycle\": {\"time_s\": [0, 10, 20], \"speed_kmh\": [0, 36, 0], "
+                  "\"grade_pct\": [0, 10, 10]}}", &s) == 0);
+    cyc_trace t;
+    api_spec_cycle_trace(&s, &t);
+    CHECK(t.n == 3 && t.speed_m_s[1] == 10.0);
+    CHECK_NEAR_REL(t.grade_rad[1], atan(0.1), 1e-15);
+    api_spec_free(&s);
+    CHECK(parse(Q "\"cycle\": {\"csv\": \"speed_kmh,time_s\\r\\n0,0\\r\\n72, 5\\n\\n0,10\\n\"}}", &s) == 0);
+    api_spec_cycle_trace(&s, &t);
+    CHECK(t.n == 3 && t.time_s[1] == 5.0 && t.speed_m_s[1] == 20.0 && t.grade_rad == NULL);
+    api_spec_free(&s);
+}
+
+static void vehicle_parameters_in_si_with_reflected_inertia(void)
+{
+    api_spec s;
+    CHECK(parse(Q "\"vehicle\": {\"payload_kg\": 150, \"wind_speed_kmh\": -36}}", &s) == 0);
+    veh_params p;
+    api_spec_vehicle_params(&s, &p);
+    CHECK(p.mass_kg == 2400.0);
+    CHECK_NEAR_REL(p.wind_speed_m_s, -10.0, 1e-15);
+    /* two wheels of 1.1 kg m^2 plus two drivetrains of (0.03 + 0.005) kg m^2 times 10.5^2 */
+    CHECK_NEAR_REL(p.inertia_front_kg_m2, 2 * 1.1 + 2 * 0.035 * 110.25, 1e-12);
+    CHECK(p.road_model == VEH_ROAD_COEFFICIENTS && p.rolling_f0 == 0.010);
+    api_spec_free(&s);
+    CHECK(parse("{\"preset\": \"model3-awd\"}", &s) == 0);
+    api_spec_vehicle_params(&s, &p);
+    CHECK(p.road_model == VEH_ROAD_COASTDOWN && p.coast_a_n == 156 && p.coast_c_n_s2_m2 == 0.329);
+    CHECK_NEAR_REL(p.inertia_rear_kg_m2, 2 * 1.0 + 1 * 0.045 * 81.0, 1e-12);
+    api_spec_free(&s);
+}
+
+static void malformed_json_reports_line_and_column(void)
+{
+    api_spec s;
+    api_error err = {0};
+    const char *text = "{\n  \"preset\": \"quad-suv\",\n  \"vehicle\": ,\n}";
+    CHECK(api_spec_parse(text, strlen(text), &s, &err) == -1);
+    CHECK(err.http == 400);
+    CHECK(strstr(err.message, "line 3") != NULL);
+    CHECK(strstr(err.message, "column 14") != NULL);
+}
+
+static void every_preset_normalises(void)
+{
+    cJSON *list = api_preset_list();
+    CHECK(cJSON_GetArraySize(list) >= 11);
+    for (const cJSON *p = list->child; p; p = p->next) {
+        api_error err = {0};
+        cJSON *j = api_preset_get(cJSON_GetStringValue(cJSON_GetObjectItem(p, "name")), &err);
+        CHECK(j != NULL);
+        cJSON_Delete(j);
+    }
+    cJSON_Delete(list);
+    api_error err = {0};
+    CHECK(api_preset_get("nope", &err) == NULL && err.http == 404);
+}
+
+int main(void)
+{
+    every_bad_spec_names_its_json_path();
+    a_preset_gives_a_complete_spec_with_every_default_echoed();
+    overrides_merge_object_by_object();
+    layout_none_removes_the_axles_drivetrains();
+    omitted_rear_is_the_same_as_front();
+    tables_decode_row_by_speed();
+    the_normalised_spec_decodes_to_itself();
+    user_cycles_from_arrays_and_csv_are_converted_to_si();
+    vehicle_parameters_in_si_with_reflected_inertia();
+    malformed_json_reports_line_and_column();
+    every_preset_normalises();
+    return CHECK_DONE();
+}

@@ -1,0 +1,44 @@
+# evtorque - thin wrapper over CMake and CTest.
+#   make run     build, then start evtorqued on http://127.0.0.1:8080
+#   make test    build with -Werror, run every test, then again with ASan + UBSan
+#   make bench   build, then print the benchmark figures
+BUILD      ?= build
+SAN_BUILD  ?= build-san
+JOBS       ?= $(shell nproc 2>/dev/null || echo 2)
+CMAKE_ARGS ?=
+
+.PHONY: all deps build test test-plain test-sanitize bench run schema clean
+
+all: build
+
+deps:
+	@sh tools/deps.sh
+
+build: deps
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DEVTORQUE_WERROR=ON $(CMAKE_ARGS)
+	cmake --build $(BUILD) -j$(JOBS)
+
+test: test-plain test-sanitize
+
+test-plain: build
+	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
+
+test-sanitize: deps
+	cmake -S . -B $(SAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DEVTORQUE_WERROR=ON \
+	    -DEVTORQUE_SANITIZE=address,undefined $(CMAKE_ARGS)
+	cmake --build $(SAN_BUILD) -j$(JOBS)
+	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
+	    ctest --test-dir $(SAN_BUILD) --output-on-failure -j$(JOBS)
+
+bench: build
+	$(BUILD)/bench_core
+
+run: build
+	$(BUILD)/evtorqued --bind 127.0.0.1 --port 8080
+
+# Regenerate schema/spec.json from the decoder's field tables (a test checks it is current).
+schema: build
+	$(BUILD)/evtorque schema | python3 -m json.tool > schema/spec.json
+
+clean:
+	rm -rf $(BUILD) $(SAN_BUILD)

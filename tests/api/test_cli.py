@@ -1,0 +1,131 @@
+#!/usr/bin/env python3
+"""CLI contract (DESIGN.md "The contract"): names, JSON shapes, exit codes and errors of
+`evtorque cycles`, `presets`, `perf` and `schema`. Expected figures are recomputed here from
+the cycle CSVs and from closed forms, not taken from the program.
+Usage: test_cli.py EVTORQUE_BINARY PROJECT_ROOT"""
+import csv, json, math, os, subprocess, sys, tempfile
+
+EVT, ROOT = sys.argv[1], sys.argv[2]
+passed = failed = 0
+
+
+def check(cond, what):
+    global passed, failed
+    if cond:
+        passed += 1
+    else:
+        failed += 1
+        print("FAILED:", what)
+
+
+def run(args, stdin=None):
+    r = subprocess.run([EVT] + args, input=stdin, capture_output=True, text=True, timeout=60)
+    return r.returncode, r.stdout, r.stderr
+
+
+def run_json(args, stdin=None):
+    rc, out, err = run(args, stdin)
+    check(rc == 0, "evtorque %s exit %d: %s" % (" ".join(args), rc, err[:200]))
+    return json.loads(out) if rc == 0 else None
+
+
+def spec_file(spec):
+    fd, path = tempfile.mkstemp(suffix=".json")
+    with os.fdopen(fd, "w") as f:
+        json.dump(spec, f)
+    return path
+
+
+# cycles: every CSV shipped is built in, with the trapezoid distance of the file itself
+listing = run_json(["cycles"])
+names = sorted(os.path.splitext(f)[0] for f in os.listdir(os.path.join(ROOT, "cycles"))
+               if f.endswith(".csv"))
+check(sorted(c["name"] for c in listing) == names, "cycles lists every CSV")
+for c in listing:
+    with open(os.path.join(ROOT, "cycles", c["name"] + ".csv")) as f:
+        rows = [(float(r["time_s"]), float(r["speed_kmh"])) for r in csv.DictReader(f)]
+    dist = sum(0.5 * (rows[k][1] + rows[k + 1][1]) / 3.6 * (rows[k + 1][0] - rows[k][0])
+               for k in range(len(rows) - 1)) / 1000
+    check(abs(c["distance_km"] - dist) < 1e-9 * dist, "%s distance" % c["name"])
+    check(c["duration_s"] == rows[-1][0] - rows[0][0], "%s duration" % c["name"])
+    check(abs(c["max_speed_kmh"] - max(v for _, v in rows)) < 1e-9, "%s max" % c["name"])
+    check("time_s" not in c, "listing has no arrays")
+one = run_json(["cycles", "wltc_class3b"])
+for key in ("name", "duration_s", "distance_km", "max_speed_kmh", "mean_speed_kmh", "time_s",
+            "speed_kmh"):
+    check(key in one, "cycles NAME has %s" % key)
+check(len(one["time_s"]) == 1801 and len(one["speed_kmh"]) == 1801, "wltc arrays")
+rc, out, _ = run(["cycles", "wltc_class3b", "--csv"])
+check(rc == 0 and out.startswith("time_s,speed_kmh\n") and len(out.splitlines()) == 1802, "csv")
+rc, _, err = run(["cycles", "jc08"])
+check(rc == 2 and "wltc_class3b" in err, "unknown cycle lists the choices")
+d = tempfile.mkdtemp()
+user = os.path.join(d, "hill.csv")
+with open(user, "w") as f:
+    f.write("time_s,speed_kmh,grade_pct\n0,0,0\n10,36,5\n20,36,5\n30,0,0\n")
+u = run_json(["cycles", user])
+check(abs(u["distance_km"] - 0.2) < 1e-12, "user CSV distance 50 + 100 + 50 m")
+check(u["grade_pct"][1] == 5 and u["idle_s"] == 0, "user CSV grade kept")
+with open(user, "w") as f:
+    f.write("time_s,speed_kmh\n0,0\n1,-3\n")
+rc, _, err = run(["cycles", user])
+check(rc == 2 and "/cycle/csv/speed_kmh/1" in err, "bad user CSV names the sample: " + err)
+
+# presets
+plist = run_json(["presets"])
+pnames = {p["name"]: p["kind"] for p in plist}
+for n, k in (("quad-suv", "vehicle"), ("model3-awd", "vehicle"), ("pmsm-80kw", "drivetrain"),
+             ("im-80kw", "drivetrain"), ("srm-80kw", "drivetrain"), ("igbt-400v", "inverter"),
+             ("sic-800v", "inverter")):
+    check(pnames.get(n) == k, "preset %s of kind %s" % (n, k))
+q = run_json(["presets", "quad-suv"])
+check(q["vehicle"]["mass_kg"] == 2250 and q["front"]["drivetrain"]["motor"]["technology"] == "pmsm",
+      "quad-suv preset resolved")
+rc, _, err = run(["presets", "nope"])
+check(rc == 2 and "not_found" in err, "unknown preset")
+
+# perf: model3-awd is capped by its 233 km/h limiter; quad-suv by motor speed
+m3 = run_json(["perf", "-"], stdin='{"preset": "model3-awd"}')
+check(m3["top_speed_kmh"] == 233 and m3["limited_by"]["top_speed"] == "speed_limiter", "limiter")
+for key in ("top_speed_kmh", "accel_0_100_s", "accel_0_100_m", "accel_80_120_s", "gradeability",
+            "start_grade_pct", "braking_100_0_m", "spec"):
+    check(key in m3, "perf has %s" % key)
+check([g["speed_kmh"] for g in m3["gradeability"]] == [10, 30, 60, 100], "default grade speeds")
+qs = run_json(["perf", spec_file({"preset": "quad-suv"})])
+vmax = 16000 * 2 * math.pi / 60 * 0.36 / 10.5 * 3.6
+check(abs(qs["top_speed_kmh"] - vmax) < 1e-9 * vmax, "quad-suv top speed = w_max r / i")
+check(qs["limited_by"]["top_speed"] == "motor_speed", "quad-suv limited by motor speed")
+# braking at mu = 0.9 with road load helping: below v^2 / (2 mu g) = 43.70 m
+check(40 < qs["braking_100_0_m"] < (100 / 3.6) ** 2 / (2 * 0.9 * 9.80665), "braking distance")
+slow = run_json(["perf", spec_file({"preset": "quad-suv", "front": {"drivetrain": {
+    "motor": {"max_speed_rpm": 4000, "peak_power_w": 40000}}}, "rear": {"layout": "none"}})])
+check(slow["accel_0_100_s"] is None and slow["limited_by"]["accel_0_100"] == "unreachable",
+      "unreachable 0-100 is null")
+
+# errors: exit 2, one JSON object on stderr naming the path
+rc, out, err = run(["perf", spec_file({"preset": "quad-suv", "vehicle": {"mass_kg": -5}})])
+check(rc == 2 and out == "", "bad spec exit 2, nothing on stdout")
+e = json.loads(err)["error"]
+check(e["path"] == "/vehicle/mass_kg" and e["code"] and "-5" in e["message"], "error object")
+rc, _, err = run(["perf", os.path.join(d, "missing.json")])
+check(rc == 2 and "cannot open" in err, "missing file")
+rc, _, err = run(["perf", "-"], stdin="{oops")
+check(rc == 2 and "line 1" in err, "malformed JSON")
+rc, _, _ = run(["frobnicate"])
+check(rc == 2, "unknown command exit 2")
+rc, _, _ = run([])
+check(rc == 2, "no command exit 2")
+for cmd in ("perf", "cycles", "presets", "schema"):
+    rc, out, _ = run([cmd, "--help"])
+    check(rc == 0 and "usage: evtorque " + cmd in out, "%s --help" % cmd)
+rc, out, _ = run(["--help"])
+check(rc == 0 and "evtorque perf" in out, "--help")
+
+# the committed schema is the one the decoder's tables produce
+schema = run_json(["schema"])
+with open(os.path.join(ROOT, "schema", "spec.json")) as f:
+    check(json.load(f) == schema, "schema/spec.json is up to date (evtorque schema > schema/spec.json)")
+check(schema["properties"]["vehicle"]["properties"]["mass_kg"]["exclusiveMinimum"] == 0, "schema bounds")
+
+print("%d passed, %d failed" % (passed, failed))
+sys.exit(1 if failed else 0)

@@ -1,0 +1,27 @@
+#!/bin/sh
+# deps.sh - make sure the Debian packages evtorque builds and tests with are installed.
+# As root it installs what is missing; otherwise it prints the exact apt-get line and fails.
+set -eu
+PACKAGES="gcc make cmake pkg-config libcjson-dev python3"
+
+if ! command -v dpkg-query >/dev/null 2>&1; then
+    echo "deps: not a Debian system; make sure these (or their equivalents) are installed: $PACKAGES" >&2
+    exit 0
+fi
+missing=""
+for p in $PACKAGES; do
+    if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+        missing="$missing $p"
+    fi
+done
+[ -z "$missing" ] && exit 0
+if [ "$(id -u)" -ne 0 ]; then
+    echo "deps: missing Debian packages. Install them with:" >&2
+    echo "  sudo apt-get install -y$missing" >&2
+    exit 1
+fi
+echo "deps: installing$missing" >&2
+export DEBIAN_FRONTEND=noninteractive
+apt-get update -qq
+# shellcheck disable=SC2086
+apt-get install -y -qq --no-install-recommends $missing
