@@ -36,9 +36,11 @@ bench: build
 run: build
 	$(BUILD)/evtorqued --bind 127.0.0.1 --port 8080
 
-# Regenerate schema/spec.json from the decoder's field tables (a test checks it is current).
+# Regenerate schema/spec.json and docs/spec-reference.md from the decoder's field tables
+# (a test checks both are current).
 schema: build
 	$(BUILD)/evtorque schema | python3 -m json.tool > schema/spec.json
+	python3 tools/schema_doc.py schema/spec.json > docs/spec-reference.md
 
 clean:
 	rm -rf $(BUILD) $(SAN_BUILD)

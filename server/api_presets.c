@@ -79,11 +79,11 @@ static const api_preset presets[] = {
      "{\"model\": \"igbt\"}"},
     {"sic-800v", API_KIND_INVERTER, "Two-level SiC MOSFET inverter, characterised at 800 V / 400 A",
      "{\"model\": \"sic\"}"},
-    {"quad-suv-pack", API_KIND_BATTERY, "96s4p NMC pouch cells of 50 Ah: 71 kWh, 346 kg of cells",
+    {"quad-suv-pack", API_KIND_BATTERY, "96s4p NMC pouch cells of 50 Ah: 72.6 kWh, 346 kg of cells",
      "{\"cells_series\": 96, \"cells_parallel\": 4, \"cell_capacity_ah\": 50, \"cell_mass_kg\": 0.9,"
      " \"soc_initial\": 0.9, " NMC_OCV ","
      " \"r0_ohm\": {\"soc\": [0, 0.2, 0.5, 0.8, 1], \"value\": [0.0020, 0.0014, 0.0012, 0.0012, 0.0013]}}"},
-    {"model3-lr-pack", API_KIND_BATTERY, "96s46p cylindrical 2170 NMC cells of 4.8 Ah: 76 kWh",
+    {"model3-lr-pack", API_KIND_BATTERY, "96s46p cylindrical 2170 NMC cells of 4.8 Ah: 80.1 kWh, 300 kg of cells",
      "{\"cells_series\": 96, \"cells_parallel\": 46, \"cell_capacity_ah\": 4.8, \"cell_mass_kg\": 0.068,"
      " \"soc_initial\": 0.9, " NMC_OCV ","
      " \"r0_ohm\": {\"soc\": [0, 0.2, 0.5, 0.8, 1], \"value\": [0.032, 0.024, 0.020, 0.020, 0.022]},"

@@ -125,7 +125,22 @@ check(rc == 0 and "evtorque perf" in out, "--help")
 schema = run_json(["schema"])
 with open(os.path.join(ROOT, "schema", "spec.json")) as f:
     check(json.load(f) == schema, "schema/spec.json is up to date (evtorque schema > schema/spec.json)")
+ref = subprocess.run([sys.executable, os.path.join(ROOT, "tools", "schema_doc.py"),
+                      os.path.join(ROOT, "schema", "spec.json")], capture_output=True, text=True)
+with open(os.path.join(ROOT, "docs", "spec-reference.md")) as f:
+    check(ref.returncode == 0 and f.read() == ref.stdout, "docs/spec-reference.md is up to date (make schema)")
 check(schema["properties"]["vehicle"]["properties"]["mass_kg"]["exclusiveMinimum"] == 0, "schema bounds")
+
+# the README's worked example prints what the README shows
+with open(os.path.join(ROOT, "README.md")) as f:
+    readme = f.read()
+marker = "$ build/evtorque perf examples/model3-awd.json | python3 -m json.tool | head -n 37\n"
+check(marker in readme, "README has the worked example")
+if marker in readme:
+    shown = readme.split(marker, 1)[1].split("```", 1)[0]
+    rc, out, _ = run(["perf", os.path.join(ROOT, "examples", "model3-awd.json")])
+    pretty = json.dumps(json.loads(out), indent=4).splitlines()[:37]
+    check("\n".join(pretty) + "\n" == shown, "README example output is current")
 
 print("%d passed, %d failed" % (passed, failed))
 sys.exit(1 if failed else 0)
