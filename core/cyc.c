@@ -4,10 +4,10 @@
  */
 #include "cyc.h"
 
+#include "cyc_data.h"
+
 #include <math.h>
 #include <string.h>
-
-#include "cyc_data.h"
 
 size_t cyc_builtin_count(void)
 {
@@ -30,19 +30,25 @@ const cyc_trace *cyc_builtin_find(const char *name)
 ev_status cyc_trace_validate(const cyc_trace *c, ev_err *err)
 {
     if (c->n < 2 || c->n > CYC_N_MAX)
-        return ev_err_set(err, EV_EINVAL, "n", "a cycle needs 2 to %u samples, got %zu",
-                          CYC_N_MAX, c->n);
+        return ev_err_set(err, EV_EINVAL, "n", "a cycle needs 2 to %u samples, got %zu", CYC_N_MAX,
+                          c->n);
     const double v_max = 500.0 / 3.6, grade_max = EV_PI / 4.0;
     for (size_t k = 0; k < c->n; k++) {
         if (!isfinite(c->time_s[k]) || (k > 0 && !(c->time_s[k] > c->time_s[k - 1])))
-            return ev_err_set(err, EV_EINVAL, "time_s", "time_s[%zu] = %g: times must be "
-                              "finite and strictly increasing", k, c->time_s[k]);
+            return ev_err_set(err, EV_EINVAL, "time_s",
+                              "time_s[%zu] = %g: times must be "
+                              "finite and strictly increasing",
+                              k, c->time_s[k]);
         if (!(isfinite(c->speed_m_s[k]) && c->speed_m_s[k] >= 0.0 && c->speed_m_s[k] <= v_max))
-            return ev_err_set(err, EV_EINVAL, "speed_m_s", "speed_m_s[%zu] = %g outside "
-                              "[0, %g] m/s", k, c->speed_m_s[k], v_max);
+            return ev_err_set(err, EV_EINVAL, "speed_m_s",
+                              "speed_m_s[%zu] = %g outside "
+                              "[0, %g] m/s",
+                              k, c->speed_m_s[k], v_max);
         if (c->grade_rad && !(isfinite(c->grade_rad[k]) && fabs(c->grade_rad[k]) < grade_max))
-            return ev_err_set(err, EV_EINVAL, "grade_rad", "grade_rad[%zu] = %g outside "
-                              "(-pi/4, pi/4)", k, c->grade_rad[k]);
+            return ev_err_set(err, EV_EINVAL, "grade_rad",
+                              "grade_rad[%zu] = %g outside "
+                              "(-pi/4, pi/4)",
+                              k, c->grade_rad[k]);
     }
     return EV_OK;
 }
@@ -92,11 +98,13 @@ ev_status cyc_resample(const cyc_trace *c, double dt_s, double *time_out, double
 {
     const size_t n = cyc_resample_count(c, dt_s);
     if (n == 0)
-        return ev_err_set(err, EV_EINVAL, "dt_s", "dt_s %g s must be > 0 and give at most %u "
-                          "samples", dt_s, CYC_N_MAX);
+        return ev_err_set(err, EV_EINVAL, "dt_s",
+                          "dt_s %g s must be > 0 and give at most %u "
+                          "samples",
+                          dt_s, CYC_N_MAX);
     if (cap < n)
-        return ev_err_set(err, EV_ENOMEM, "cap", "resampling needs %zu samples, cap is %zu",
-                          n, cap);
+        return ev_err_set(err, EV_ENOMEM, "cap", "resampling needs %zu samples, cap is %zu", n,
+                          cap);
     size_t k = 0;
     const double t_first = c->time_s[0], t_last = c->time_s[c->n - 1];
     for (size_t i = 0; i < n; i++) {
@@ -107,7 +115,11 @@ ev_status cyc_resample(const cyc_trace *c, double dt_s, double *time_out, double
         if (grade_out)
             grade_out[i] = c->grade_rad ? interp(c, c->grade_rad, t, &kk) : 0.0;
     }
-    *out = (cyc_trace){.name = c->name, .title = c->title, .n = n, .time_s = time_out,
-                       .speed_m_s = speed_out, .grade_rad = grade_out};
+    *out = (cyc_trace){.name = c->name,
+                       .title = c->title,
+                       .n = n,
+                       .time_s = time_out,
+                       .speed_m_s = speed_out,
+                       .grade_rad = grade_out};
     return EV_OK;
 }

@@ -7,32 +7,32 @@
 #ifndef CYC_H
 #define CYC_H
 
-#include <stddef.h>
-
 #include "ev.h"
+
+#include <stddef.h>
 
 /* A trace: n samples; arrays are borrowed (the built-ins point at static data). */
 typedef struct cyc_trace {
-    const char *name;         /* short name ("wltc_class3b"), or "user" */
-    const char *title;        /* human title ("WLTC class 3b"), may be "" */
-    size_t n;                 /* number of samples, >= 2 */
-    const double *time_s;     /* strictly increasing, starting at any time */
-    const double *speed_m_s;  /* >= 0 */
-    const double *grade_rad;  /* road grade angle per sample, or NULL for level road */
+    const char *name;        /* short name ("wltc_class3b"), or "user" */
+    const char *title;       /* human title ("WLTC class 3b"), may be "" */
+    size_t n;                /* number of samples, >= 2 */
+    const double *time_s;    /* strictly increasing, starting at any time */
+    const double *speed_m_s; /* >= 0 */
+    const double *grade_rad; /* road grade angle per sample, or NULL for level road */
 } cyc_trace;
 
 typedef struct cyc_stats {
-    double duration_s;      /* last time - first time */
-    double distance_m;      /* trapezoid integral of speed */
+    double duration_s; /* last time - first time */
+    double distance_m; /* trapezoid integral of speed */
     double max_speed_m_s;
-    double mean_speed_m_s;  /* distance / duration, stops included */
-    double idle_s;          /* time in steps where both ends are at standstill */
-    double max_accel_m_s2;  /* largest step acceleration */
-    double max_decel_m_s2;  /* largest step deceleration, as a positive number */
+    double mean_speed_m_s; /* distance / duration, stops included */
+    double idle_s;         /* time in steps where both ends are at standstill */
+    double max_accel_m_s2; /* largest step acceleration */
+    double max_decel_m_s2; /* largest step deceleration, as a positive number */
 } cyc_stats;
 
-#define CYC_N_MAX      1000000u /* longest trace accepted, samples */
-#define CYC_STILL_M_S  1e-6     /* below this a sample counts as standstill */
+#define CYC_N_MAX     1000000u /* longest trace accepted, samples */
+#define CYC_STILL_M_S 1e-6     /* below this a sample counts as standstill */
 
 /* Number of built-in cycles. */
 size_t cyc_builtin_count(void);

@@ -9,12 +9,12 @@
 #include <stddef.h>
 
 /* Status codes: appended, never renumbered. X(enum, code string, message). */
-#define EV_STATUS_LIST(X)                                                                  \
-    X(EV_OK, "ok", "success")                                                              \
-    X(EV_EINVAL, "invalid_value", "parameter outside its domain")                          \
-    X(EV_ERANGE, "out_of_range", "operating point outside the model")                      \
-    X(EV_ENOMEM, "out_of_memory", "workspace or allocation too small")                     \
-    X(EV_EINFEASIBLE, "infeasible", "no solution meets the requirements")                  \
+#define EV_STATUS_LIST(X)                                                                          \
+    X(EV_OK, "ok", "success")                                                                      \
+    X(EV_EINVAL, "invalid_value", "parameter outside its domain")                                  \
+    X(EV_ERANGE, "out_of_range", "operating point outside the model")                              \
+    X(EV_ENOMEM, "out_of_memory", "workspace or allocation too small")                             \
+    X(EV_EINFEASIBLE, "infeasible", "no solution meets the requirements")                          \
     X(EV_ENOCONV, "not_converged", "iteration did not converge")
 
 typedef enum ev_status {

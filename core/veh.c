@@ -6,11 +6,11 @@
 
 #include <math.h>
 
-#define CHECK_RANGE(field, value, lo, hi)                                                     \
-    do {                                                                                   \
-        if (!(isfinite(value) && (value) >= (lo) && (value) <= (hi)))                      \
-            return ev_err_set(err, EV_EINVAL, #field, #field " %g outside [%g, %g]",       \
-                              (double)(value), (double)(lo), (double)(hi));                \
+#define CHECK_RANGE(field, value, lo, hi)                                                          \
+    do {                                                                                           \
+        if (!(isfinite(value) && (value) >= (lo) && (value) <= (hi)))                              \
+            return ev_err_set(err, EV_EINVAL, #field, #field " %g outside [%g, %g]",               \
+                              (double)(value), (double)(lo), (double)(hi));                        \
     } while (0)
 
 ev_status veh_params_validate(const veh_params *p, ev_err *err)
@@ -41,8 +41,7 @@ ev_status veh_params_validate(const veh_params *p, ev_err *err)
     return EV_OK;
 }
 
-void veh_road_load_eval(const veh_params *p, double speed_m_s, double grade_rad,
-                        veh_road_load *out)
+void veh_road_load_eval(const veh_params *p, double speed_m_s, double grade_rad, veh_road_load *out)
 {
     const double v = speed_m_s;
     const double v_air = v - p->wind_speed_m_s;
@@ -71,15 +70,14 @@ double veh_mass_eff_kg(const veh_params *p)
     return p->mass_kg + (p->inertia_front_kg_m2 + p->inertia_rear_kg_m2) / (r * r);
 }
 
-void veh_normal_loads(const veh_params *p, double accel_m_s2, double grade_rad,
-                      double *front_n_out, double *rear_n_out)
+void veh_normal_loads(const veh_params *p, double accel_m_s2, double grade_rad, double *front_n_out,
+                      double *rear_n_out)
 {
     const double mg = p->mass_kg * EV_G_M_S2;
     const double b = p->wheelbase_m - p->cg_to_front_m;
     const double w_total = mg * cos(grade_rad);
     double w_f = mg *
-                 (b * cos(grade_rad) -
-                  p->cg_height_m * (accel_m_s2 / EV_G_M_S2 + sin(grade_rad))) /
+                 (b * cos(grade_rad) - p->cg_height_m * (accel_m_s2 / EV_G_M_S2 + sin(grade_rad))) /
                  p->wheelbase_m;
     w_f = fmin(fmax(w_f, 0.0), w_total);
     *front_n_out = w_f;

@@ -8,10 +8,10 @@
 #ifndef VEH_H
 #define VEH_H
 
+#include "ev.h"
+
 #include <stdbool.h>
 #include <stddef.h>
-
-#include "ev.h"
 
 typedef enum veh_road_model {
     VEH_ROAD_COEFFICIENTS = 0, /* f_r m g cos(alpha) + 1/2 rho C_d A (V - V_w)^2 */
@@ -19,12 +19,12 @@ typedef enum veh_road_model {
 } veh_road_model;
 
 typedef struct veh_params {
-    double mass_kg;             /* test mass: curb mass plus payload */
-    double wheel_radius_m;      /* dynamic rolling radius r_d */
-    double wheelbase_m;         /* L = a + b */
-    double cg_to_front_m;       /* a: centre of gravity to front axle */
-    double cg_height_m;         /* h_g */
-    double track_m;             /* used by torque vectoring; not by straight-line dynamics */
+    double mass_kg;        /* test mass: curb mass plus payload */
+    double wheel_radius_m; /* dynamic rolling radius r_d */
+    double wheelbase_m;    /* L = a + b */
+    double cg_to_front_m;  /* a: centre of gravity to front axle */
+    double cg_height_m;    /* h_g */
+    double track_m;        /* used by torque vectoring; not by straight-line dynamics */
     veh_road_model road_model;
     double drag_coefficient;    /* C_d (VEH_ROAD_COEFFICIENTS) */
     double frontal_area_m2;     /* A (VEH_ROAD_COEFFICIENTS) */
@@ -63,8 +63,8 @@ double veh_mass_eff_kg(const veh_params *p);
 /* Normal loads with longitudinal load transfer (thesis eq. 3.12/3.13, 3.20/3.21) at
  * longitudinal acceleration accel_m_s2 (negative when braking) on grade_rad; each clamped to
  * [0, m g cos(alpha)] (a wheel cannot pull on the road). */
-void veh_normal_loads(const veh_params *p, double accel_m_s2, double grade_rad,
-                      double *front_n_out, double *rear_n_out);
+void veh_normal_loads(const veh_params *p, double accel_m_s2, double grade_rad, double *front_n_out,
+                      double *rear_n_out);
 
 /* Wheel torque envelope: the largest total wheel torque (N·m, >= 0) an axle can deliver at
  * vehicle speed speed_m_s. NULL means the axle is not driven. */
@@ -115,10 +115,10 @@ double veh_accel_max_m_s2(const veh_params *p, const veh_envelope *env, double s
                           double grade_rad, bool *adhesion_out);
 
 typedef struct veh_accel_run {
-    bool reached;       /* false if the end speed is never reached */
-    double time_s;      /* from v_start to v_end */
+    bool reached;  /* false if the end speed is never reached */
+    double time_s; /* from v_start to v_end */
     double distance_m;
-    veh_limit limit;    /* ADHESION or DRIVETRAIN, whichever governed longer; UNREACHABLE */
+    veh_limit limit; /* ADHESION or DRIVETRAIN, whichever governed longer; UNREACHABLE */
 } veh_accel_run;
 
 /* Full-throttle run on level road from v_start to v_end (thesis eq. 3.18), integrated over

@@ -3,9 +3,9 @@
  * acceleration with adhesion limits under load transfer, top speed, gradeability, braking.
  * Units: SI. Thread-safety: pure.
  */
-#include <math.h>
-
 #include "veh.h"
+
+#include <math.h>
 
 #define SIMPSON_RTOL  1e-9
 #define SIMPSON_DEPTH 40
@@ -91,8 +91,8 @@ double veh_accel_max_m_s2(const veh_params *p, const veh_envelope *env, double s
     double h_lo = p->mass_kg * lo + f_road - tyre_forces(p, &ax, lo, grade_rad, NULL);
     int side = 0;
     for (int it = 0; it < 200 && hi - lo > 1e-13 * (1.0 + fabs(hi)); it++) {
-        const double a = (h_hi - h_lo) > 0.0 ? lo - h_lo * (hi - lo) / (h_hi - h_lo)
-                                              : 0.5 * (lo + hi);
+        const double a =
+            (h_hi - h_lo) > 0.0 ? lo - h_lo * (hi - lo) / (h_hi - h_lo) : 0.5 * (lo + hi);
         const double h = p->mass_kg * a + f_road - tyre_forces(p, &ax, a, grade_rad, NULL);
         if (h == 0.0) {
             lo = hi = a;
@@ -197,8 +197,7 @@ ev_status veh_accel_time(const veh_params *p, const veh_envelope *env, double v_
 {
     if (!(v_start_m_s >= 0.0 && v_end_m_s > v_start_m_s && isfinite(v_end_m_s)))
         return ev_err_set(err, EV_EINVAL, "v_end_m_s",
-                          "speeds %g -> %g m/s: need 0 <= v_start < v_end", v_start_m_s,
-                          v_end_m_s);
+                          "speeds %g -> %g m/s: need 0 <= v_start < v_end", v_start_m_s, v_end_m_s);
     double v_top;
     veh_limit top_limit;
     ev_status st = veh_top_speed(p, env, &v_top, &top_limit, err);
@@ -211,11 +210,11 @@ ev_status veh_accel_time(const veh_params *p, const veh_envelope *env, double v_
     const run_ctx c = {p, env};
     double acc[3];
     integrate_run(&c, v_start_m_s, v_end_m_s, acc);
-    *out = (veh_accel_run){.reached = true,
-                           .time_s = acc[0],
-                           .distance_m = acc[1],
-                           .limit = acc[2] > 0.5 * acc[0] ? VEH_LIMIT_ADHESION
-                                                          : VEH_LIMIT_DRIVETRAIN};
+    *out =
+        (veh_accel_run){.reached = true,
+                        .time_s = acc[0],
+                        .distance_m = acc[1],
+                        .limit = acc[2] > 0.5 * acc[0] ? VEH_LIMIT_ADHESION : VEH_LIMIT_DRIVETRAIN};
     return EV_OK;
 }
 
@@ -237,12 +236,11 @@ ev_status veh_top_speed(const veh_params *p, const veh_envelope *env, double *sp
 {
     const double v_max = env->speed_max_m_s;
     if (!(isfinite(v_max) && v_max > 0.0))
-        return ev_err_set(err, EV_EINVAL, "speed_max_m_s", "speed_max_m_s %g must be > 0",
-                          v_max);
+        return ev_err_set(err, EV_EINVAL, "speed_max_m_s", "speed_max_m_s %g must be > 0", v_max);
     const double v_last = v_max * (1.0 - 1e-12);
     double lo = 0.0;
-    for (double v = SCAN_STEP_M_S;; v += SCAN_STEP_M_S) {
-        const double vv = fmin(v, v_last);
+    for (int k = 1;; k++) {
+        const double vv = fmin(SCAN_STEP_M_S * k, v_last);
         if (surplus_n(p, env, vv, 0.0, NULL) < 0.0) {
             double hi = vv;
             for (int it = 0; it < 100 && hi - lo > 1e-12 * hi; it++) {
@@ -279,7 +277,8 @@ ev_status veh_gradeability(const veh_params *p, const veh_envelope *env, double 
     }
     const double step = 0.005;
     double lo = 0.0, hi = -1.0;
-    for (double g = step; g <= GRADE_MAX_RAD; g += step) {
+    for (int k = 1; step * k <= GRADE_MAX_RAD; k++) {
+        const double g = step * k;
         if (surplus_n(p, env, v, g, NULL) < 0.0) {
             hi = g;
             break;

@@ -3,13 +3,13 @@
  * or CSV text {"csv": "time_s,speed_kmh[,grade_pct]\n..."}; converted to SI and checked.
  * Thread-safety: reentrant.
  */
+#include "api_decode.h"
+#include "api_spec.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-#include "api_decode.h"
-#include "api_spec.h"
 
 int api_cycle_decode(const cJSON *item, api_cycle *c, const char *path, cJSON **norm,
                      api_error *err);
@@ -20,9 +20,10 @@ static int unknown_cycle(const cJSON *item, const char *path, api_error *err)
     for (size_t i = 0; i < cyc_builtin_count(); i++)
         snprintf(list + strlen(list), sizeof list - strlen(list), "%s%s", i ? ", " : "",
                  cyc_builtin_at(i)->name);
-    return api_fail(err, 422, "unknown_cycle", path, "%s: %s is not a built-in cycle; expected "
-                    "one of: %s, or an object with time_s and speed_kmh", path,
-                    api_value_repr(item, v, sizeof v), list);
+    return api_fail(err, 422, "unknown_cycle", path,
+                    "%s: %s is not a built-in cycle; expected "
+                    "one of: %s, or an object with time_s and speed_kmh",
+                    path, api_value_repr(item, v, sizeof v), list);
 }
 
 static int alloc_arrays(api_cycle *c, size_t n, bool grade, const char *path, api_error *err)
@@ -44,13 +45,14 @@ static int cycle_array(const cJSON *obj, const char *key, size_t n, double (*to_
     api_path_join(apath, sizeof apath, path, key);
     const cJSON *a = cJSON_GetObjectItemCaseSensitive(obj, key);
     if (!cJSON_IsArray(a) || (size_t)cJSON_GetArraySize(a) != n)
-        return api_fail(err, 422, "shape", apath, "%s: expected an array of %zu numbers, as "
-                        "many as time_s", apath, n);
+        return api_fail(err, 422, "shape", apath,
+                        "%s: expected an array of %zu numbers, as "
+                        "many as time_s",
+                        apath, n);
     size_t k = 0;
     for (const cJSON *e = a->child; e; e = e->next, k++) {
         double x;
-        if (api_get_number(e, api_path_index(ipath, sizeof ipath, apath, k), -1e12, 1e12, &x,
-                           err))
+        if (api_get_number(e, api_path_index(ipath, sizeof ipath, apath, k), -1e12, 1e12, &x, err))
             return -1;
         out[k] = to_si(x);
     }
@@ -70,8 +72,11 @@ static double grade_to_rad(double pct)
 /* Core validation, with its field turned into the JSON path of the offending sample. */
 static int validate_trace(api_cycle *c, const char *path, api_error *err)
 {
-    const cyc_trace t = {.name = c->name, .n = c->n, .time_s = c->time_s,
-                         .speed_m_s = c->speed_m_s, .grade_rad = c->grade_rad};
+    const cyc_trace t = {.name = c->name,
+                         .n = c->n,
+                         .time_s = c->time_s,
+                         .speed_m_s = c->speed_m_s,
+                         .grade_rad = c->grade_rad};
     ev_err e;
     if (cyc_trace_validate(&t, &e) == EV_OK)
         return 0;
@@ -97,7 +102,8 @@ static int cycle_from_arrays(const cJSON *obj, api_cycle *c, const char *path, a
                         "%s: expected an array of times in s", tpath);
     const size_t n = (size_t)cJSON_GetArraySize(t);
     if (n < 2 || n > CYC_N_MAX)
-        return api_fail(err, 422, "out_of_range", api_path_join(tpath, sizeof tpath, path, "time_s"),
+        return api_fail(err, 422, "out_of_range",
+                        api_path_join(tpath, sizeof tpath, path, "time_s"),
                         "%s: %zu samples, expected 2 to %u", tpath, n, CYC_N_MAX);
     const bool grade = cJSON_GetObjectItemCaseSensitive(obj, "grade_pct") != NULL;
     if (alloc_arrays(c, n, grade, path, err) ||
@@ -160,7 +166,10 @@ static int csv_row(const char *line, const char *end, const csv_cols *cols, doub
         if (!e)
             e = end;
         double x;
-        const int want = col == cols->time ? 0 : col == cols->speed ? 1 : col == cols->grade ? 2 : -1;
+        const int want = col == cols->time    ? 0
+                         : col == cols->speed ? 1
+                         : col == cols->grade ? 2
+                                              : -1;
         if (want >= 0) {
             if (csv_number(s, e, &x))
                 return -1;
@@ -182,8 +191,10 @@ static int cycle_from_csv(const char *text, api_cycle *c, const char *path, api_
     for (size_t i = 0; i < hlen; i++)
         cols.count += text[i] == ',';
     if (cols.time < 0 || cols.speed < 0)
-        return api_fail(err, 422, "bad_csv", path, "%s: line 1: the header must name time_s and "
-                        "speed_kmh (and optionally grade_pct)", path);
+        return api_fail(err, 422, "bad_csv", path,
+                        "%s: line 1: the header must name time_s and "
+                        "speed_kmh (and optionally grade_pct)",
+                        path);
     size_t rows = 0;
     for (size_t i = hlen; i < len; i++)
         rows += text[i] == '\n';
@@ -197,8 +208,10 @@ static int cycle_from_csv(const char *text, api_cycle *c, const char *path, api_
         if (strspn(line, " \t\r") < (size_t)(end - line)) {
             double v[3] = {0, 0, 0};
             if (csv_row(line, end, &cols, v))
-                return api_fail(err, 422, "bad_csv", path, "%s: line %zu: expected %d "
-                                "comma-separated numbers", path, lineno + 1, cols.count);
+                return api_fail(err, 422, "bad_csv", path,
+                                "%s: line %zu: expected %d "
+                                "comma-separated numbers",
+                                path, lineno + 1, cols.count);
             c->time_s[n] = v[0];
             c->speed_m_s[n] = ev_kmh_to_m_s(v[1]);
             if (c->grade_rad)
@@ -237,7 +250,8 @@ static int check_cycle_keys(const cJSON *item, const char *path, api_error *err)
         if (!ok)
             return api_fail(err, 422, "unknown_key", api_path_join(p, sizeof p, path, k->string),
                             "unknown key \"%s\" in %s; expected one of: name, time_s, speed_kmh, "
-                            "grade_pct, csv", k->string, path);
+                            "grade_pct, csv",
+                            k->string, path);
     }
     return 0;
 }
@@ -256,8 +270,10 @@ int api_cycle_decode(const cJSON *item, api_cycle *c, const char *path, cJSON **
     }
     char v[64], p[256];
     if (!cJSON_IsObject(item))
-        return api_fail(err, 422, "wrong_type", path, "%s: got %s, expected a cycle name or an "
-                        "object", path, api_value_repr(item, v, sizeof v));
+        return api_fail(err, 422, "wrong_type", path,
+                        "%s: got %s, expected a cycle name or an "
+                        "object",
+                        path, api_value_repr(item, v, sizeof v));
     if (check_cycle_keys(item, path, err))
         return -1;
     const cJSON *name = cJSON_GetObjectItemCaseSensitive(item, "name");

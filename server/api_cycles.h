@@ -6,12 +6,11 @@
 #ifndef API_CYCLES_H
 #define API_CYCLES_H
 
-#include <stdbool.h>
-
-#include <cjson/cJSON.h>
-
 #include "api_error.h"
 #include "cyc.h"
+
+#include <cjson/cJSON.h>
+#include <stdbool.h>
 
 /* {"name", "title", "samples", "duration_s", "distance_km", "max_speed_kmh",
  * "mean_speed_kmh", "idle_s", "max_accel_m_s2", "max_decel_m_s2"} and, with arrays,

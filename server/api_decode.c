@@ -53,11 +53,13 @@ int api_get_number(const cJSON *item, const char *path, double lo, double hi, do
                         api_value_repr(item, v, sizeof v));
     const double x = item->valuedouble;
     if (!isfinite(x))
-        return api_fail(err, 422, "not_finite", path, "%s: number is not finite, expected a "
-                        "finite number", path);
+        return api_fail(err, 422, "not_finite", path,
+                        "%s: number is not finite, expected a "
+                        "finite number",
+                        path);
     if (x < lo || x > hi)
-        return api_fail(err, 422, "out_of_range", path, "%s: %.17g is outside [%g, %g]", path,
-                        x, lo, hi);
+        return api_fail(err, 422, "out_of_range", path, "%s: %.17g is outside [%g, %g]", path, x,
+                        lo, hi);
     *out = x;
     return 0;
 }
@@ -67,8 +69,8 @@ static int check_bounds(const api_fdesc *f, double x, const char *path, api_erro
     const bool below = f->lo_open ? !(x > f->lo) : !(x >= f->lo);
     const bool above = f->hi_open ? !(x < f->hi) : !(x <= f->hi);
     if (below || above)
-        return api_fail(err, 422, "out_of_range", path, "%s: %.17g is outside %c%g, %g%c", path,
-                        x, f->lo_open ? '(' : '[', f->lo, f->hi, f->hi_open ? ')' : ']');
+        return api_fail(err, 422, "out_of_range", path, "%s: %.17g is outside %c%g, %g%c", path, x,
+                        f->lo_open ? '(' : '[', f->lo, f->hi, f->hi_open ? ')' : ']');
     return 0;
 }
 
@@ -91,8 +93,8 @@ static int decode_scalar(const api_fdesc *f, const cJSON *item, char *m, const c
         if (api_get_number(item, path, -HUGE_VAL, HUGE_VAL, &x, err))
             return -1;
         if (x != floor(x))
-            return api_fail(err, 422, "wrong_type", path, "%s: %.17g, expected an integer",
-                            path, x);
+            return api_fail(err, 422, "wrong_type", path, "%s: %.17g, expected an integer", path,
+                            x);
         if (check_bounds(f, x, path, err))
             return -1;
         const int i = (int)x;
@@ -122,12 +124,11 @@ static int decode_scalar(const api_fdesc *f, const cJSON *item, char *m, const c
             snprintf(list + strlen(list), sizeof list - strlen(list), "%s\"%s\"", i ? ", " : "",
                      f->enums[i]);
         return api_fail(err, 422, cJSON_IsString(item) ? "invalid_value" : "wrong_type", path,
-                        "%s: got %s, expected one of %s", path,
-                        api_value_repr(item, v, sizeof v), list);
+                        "%s: got %s, expected one of %s", path, api_value_repr(item, v, sizeof v),
+                        list);
     }
     case API_F_STR: {
-        if (!cJSON_IsString(item) || strlen(item->valuestring) > 63 ||
-            item->valuestring[0] == '\0')
+        if (!cJSON_IsString(item) || strlen(item->valuestring) > 63 || item->valuestring[0] == '\0')
             return api_fail(err, 422, "wrong_type", path,
                             "%s: got %s, expected a string of 1 to 63 characters", path,
                             api_value_repr(item, v, sizeof v));
@@ -154,7 +155,7 @@ static int apply_default(const api_fdesc *f, const cJSON *item, char *m, const c
     }
     if (f->required)
         return api_fail(err, 422, "missing", path, "%s is required", path);
-    cJSON *d = f->type == API_F_ENUM ? cJSON_CreateString(f->enums[(int)f->def])
+    cJSON *d = f->type == API_F_ENUM   ? cJSON_CreateString(f->enums[(int)f->def])
                : f->type == API_F_BOOL ? cJSON_CreateBool(f->def != 0.0)
                                        : cJSON_CreateNumber(f->def);
     const int rc = decode_scalar(f, d, m, path, norm, err);
@@ -227,10 +228,9 @@ static int check_keys(const cJSON *obj, const api_fdesc *fields, size_t n, const
         for (const cJSON *d = c->next; d; d = d->next)
             if (strcmp(c->string, d->string) == 0) {
                 char kpath[256];
-                return api_fail(err, 422, "duplicate_key",
-                                api_path_join(kpath, sizeof kpath, path, c->string),
-                                "key \"%s\" appears twice in %s", c->string,
-                                path[0] ? path : "the spec");
+                return api_fail(
+                    err, 422, "duplicate_key", api_path_join(kpath, sizeof kpath, path, c->string),
+                    "key \"%s\" appears twice in %s", c->string, path[0] ? path : "the spec");
             }
     }
     return 0;
@@ -351,8 +351,8 @@ static cJSON *field_schema(const api_fdesc *f)
     return s;
 }
 
-static cJSON *fields_schema(const char *title, const api_fdesc *fields, size_t n,
-                            const char *tag, const char *tag_value)
+static cJSON *fields_schema(const char *title, const api_fdesc *fields, size_t n, const char *tag,
+                            const char *tag_value)
 {
     cJSON *s = cJSON_CreateObject();
     cJSON_AddStringToObject(s, "title", title);
@@ -390,8 +390,8 @@ cJSON *api_odesc_schema(const api_odesc *d)
         cJSON_AddStringToObject(s, "description", d->desc);
     cJSON *one = cJSON_AddArrayToObject(s, "oneOf");
     for (size_t i = 0; i < d->n_variants; i++)
-        cJSON_AddItemToArray(one, fields_schema(d->variants[i].tag, d->variants[i].fields,
-                                                d->variants[i].n_fields, d->tag,
-                                                d->variants[i].tag));
+        cJSON_AddItemToArray(one,
+                             fields_schema(d->variants[i].tag, d->variants[i].fields,
+                                           d->variants[i].n_fields, d->tag, d->variants[i].tag));
     return s;
 }

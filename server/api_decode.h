@@ -9,29 +9,28 @@
 #ifndef API_DECODE_H
 #define API_DECODE_H
 
+#include "api_error.h"
+
+#include <cjson/cJSON.h>
 #include <stdbool.h>
 #include <stddef.h>
 
-#include <cjson/cJSON.h>
-
-#include "api_error.h"
-
 typedef enum api_ftype {
-    API_F_NUM,     /* double; NaN stored for null when nullable */
-    API_F_INT,     /* int */
-    API_F_BOOL,    /* bool */
-    API_F_ENUM,    /* int index into enums */
-    API_F_STR,     /* char[64] */
-    API_F_OBJ,     /* nested object (sub); bool at flag_off tells presence when nullable */
-    API_F_SPECIAL  /* custom decoder */
+    API_F_NUM,    /* double; NaN stored for null when nullable */
+    API_F_INT,    /* int */
+    API_F_BOOL,   /* bool */
+    API_F_ENUM,   /* int index into enums */
+    API_F_STR,    /* char[64] */
+    API_F_OBJ,    /* nested object (sub); bool at flag_off tells presence when nullable */
+    API_F_SPECIAL /* custom decoder */
 } api_ftype;
 
 struct api_odesc;
 
 /* Custom field decoder: item is NULL when the key is absent. Writes *norm_out (a new item,
  * or NULL to leave the key out of the normalised object). Returns 0 or -1 with err set. */
-typedef int (*api_special_fn)(const cJSON *item, void *member, const char *path,
-                              cJSON **norm_out, api_error *err);
+typedef int (*api_special_fn)(const cJSON *item, void *member, const char *path, cJSON **norm_out,
+                              api_error *err);
 
 typedef struct api_fdesc {
     const char *name;
@@ -51,7 +50,7 @@ typedef struct api_fdesc {
 } api_fdesc;
 
 typedef struct api_variant {
-    const char *tag;             /* value of the tag key */
+    const char *tag; /* value of the tag key */
     const api_fdesc *fields;
     size_t n_fields;
 } api_variant;
@@ -60,14 +59,14 @@ typedef struct api_variant {
 typedef int (*api_check_fn)(void *dst, const char *path, cJSON *norm, api_error *err);
 
 typedef struct api_odesc {
-    const char *name;            /* for messages and schema titles */
-    const api_fdesc *fields;     /* plain object; or NULL with variants */
+    const char *name;        /* for messages and schema titles */
+    const api_fdesc *fields; /* plain object; or NULL with variants */
     size_t n_fields;
-    const char *tag;             /* variant objects: the tag key ("model") */
-    size_t tag_off;              /* int member receiving the variant index */
+    const char *tag; /* variant objects: the tag key ("model") */
+    size_t tag_off;  /* int member receiving the variant index */
     const api_variant *variants;
     size_t n_variants;
-    int default_variant;         /* used when the tag key is absent; -1: required */
+    int default_variant; /* used when the tag key is absent; -1: required */
     api_check_fn check;
     const char *desc;
 } api_odesc;

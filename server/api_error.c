@@ -7,8 +7,7 @@
 #include <stdarg.h>
 #include <stdio.h>
 
-int api_fail(api_error *err, int http, const char *code, const char *path, const char *fmt,
-             ...)
+int api_fail(api_error *err, int http, const char *code, const char *path, const char *fmt, ...)
 {
     if (!err)
         return -1;
@@ -24,9 +23,8 @@ int api_fail(api_error *err, int http, const char *code, const char *path, const
 
 int api_fail_core(api_error *err, const char *path, const ev_err *e)
 {
-    const int http = (e->code == EV_EINVAL || e->code == EV_ERANGE || e->code == EV_EINFEASIBLE)
-                         ? 422
-                         : 500;
+    const int http =
+        (e->code == EV_EINVAL || e->code == EV_ERANGE || e->code == EV_EINFEASIBLE) ? 422 : 500;
     return api_fail(err, http, ev_status_code(e->code), path, "%s", e->message);
 }
 

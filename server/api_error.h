@@ -7,9 +7,9 @@
 #ifndef API_ERROR_H
 #define API_ERROR_H
 
-#include <cjson/cJSON.h>
-
 #include "ev.h"
+
+#include <cjson/cJSON.h>
 
 typedef struct api_error {
     int http;          /* 400 bad JSON, 422 invalid spec, 500 internal, ... */
@@ -19,8 +19,8 @@ typedef struct api_error {
 } api_error;
 
 /* Fill err (may be NULL) and return -1, so callers can `return api_fail(...)`. */
-int api_fail(api_error *err, int http, const char *code, const char *path, const char *fmt,
-             ...) __attribute__((format(printf, 5, 6)));
+int api_fail(api_error *err, int http, const char *code, const char *path, const char *fmt, ...)
+    __attribute__((format(printf, 5, 6)));
 
 /* Turn a core error into an api_error at JSON Pointer path (422 for EV_EINVAL/EV_ERANGE,
  * 500 otherwise); returns -1. */

@@ -6,10 +6,10 @@
  */
 #include "api_perf.h"
 
+#include "veh.h"
+
 #include <math.h>
 #include <stdio.h>
-
-#include "veh.h"
 
 typedef struct perf_setup {
     veh_params veh;
@@ -63,10 +63,11 @@ static int setup(const api_spec *s, perf_setup *p, api_error *err)
         v_max = limit;
         p->limiter = true;
     }
-    p->env = (veh_envelope){
-        .front = api_axle_drivetrains(&s->front) ? limited_front : NULL, .front_ctx = p,
-        .rear = api_axle_drivetrains(&s->rear) ? limited_rear : NULL, .rear_ctx = p,
-        .speed_max_m_s = v_max};
+    p->env = (veh_envelope){.front = api_axle_drivetrains(&s->front) ? limited_front : NULL,
+                            .front_ctx = p,
+                            .rear = api_axle_drivetrains(&s->rear) ? limited_rear : NULL,
+                            .rear_ctx = p,
+                            .speed_max_m_s = v_max};
     return 0;
 }
 
@@ -76,7 +77,8 @@ static void add_run(cJSON *o, const char *key, const veh_accel_run *r)
     snprintf(k, sizeof k, "%s_s", key);
     cJSON_AddItemToObject(o, k, r->reached ? cJSON_CreateNumber(r->time_s) : cJSON_CreateNull());
     snprintf(k, sizeof k, "%s_m", key);
-    cJSON_AddItemToObject(o, k, r->reached ? cJSON_CreateNumber(r->distance_m) : cJSON_CreateNull());
+    cJSON_AddItemToObject(o, k,
+                          r->reached ? cJSON_CreateNumber(r->distance_m) : cJSON_CreateNull());
 }
 
 static int grade_list(const api_spec *s, const perf_setup *p, cJSON *out, cJSON *limits,
@@ -124,10 +126,9 @@ cJSON *api_perf_run(const api_spec *s, api_error *err)
     }
     cJSON *out = cJSON_CreateObject(), *limits = cJSON_CreateObject();
     cJSON_AddNumberToObject(out, "top_speed_kmh", ev_m_s_to_kmh(v_top));
-    cJSON_AddStringToObject(limits, "top_speed",
-                            top_lim == VEH_LIMIT_MOTOR_SPEED && p.limiter
-                                ? "speed_limiter"
-                                : veh_limit_name(top_lim));
+    cJSON_AddStringToObject(
+        limits, "top_speed",
+        top_lim == VEH_LIMIT_MOTOR_SPEED && p.limiter ? "speed_limiter" : veh_limit_name(top_lim));
     add_run(out, "accel_0_100", &r0100);
     cJSON_AddStringToObject(limits, "accel_0_100", veh_limit_name(r0100.limit));
     add_run(out, "accel_80_120", &r80120);

@@ -6,10 +6,10 @@
 #ifndef API_PERF_H
 #define API_PERF_H
 
-#include <cjson/cJSON.h>
-
 #include "api_error.h"
 #include "api_spec.h"
+
+#include <cjson/cJSON.h>
 
 /* Ownership: returns a new cJSON (the caller deletes it), or NULL with err set. */
 cJSON *api_perf_run(const api_spec *s, api_error *err);

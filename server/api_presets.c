@@ -4,12 +4,13 @@
  * resolved by api_spec.c exactly as in a user's spec).
  * Thread-safety: immutable data; reentrant.
  */
-#include <string.h>
-
 #include "api_presets.h"
 
-#define NMC_OCV "\"ocv_v\": {\"soc\": [0, 0.1, 0.25, 0.5, 0.75, 0.9, 1], " \
-                "\"value\": [3.50, 3.57, 3.63, 3.71, 3.93, 4.08, 4.19]}"
+#include <string.h>
+
+#define NMC_OCV                                                                                    \
+    "\"ocv_v\": {\"soc\": [0, 0.1, 0.25, 0.5, 0.75, 0.9, 1], "                                     \
+    "\"value\": [3.50, 3.57, 3.63, 3.71, 3.93, 4.08, 4.19]}"
 
 static const api_preset presets[] = {
     {"quad-suv", API_KIND_VEHICLE,
@@ -75,18 +76,23 @@ static const api_preset presets[] = {
      " \"inverter\": {\"preset\": \"sic-800v\"},"
      " \"gearbox\": {\"ratio\": 9.0, \"mesh_efficiency\": 0.98, \"spin_loss_nm\": [0.04, 3.5e-5],"
      "  \"decoupler\": false, \"inertia_kgm2\": 0.005}}"},
-    {"igbt-400v", API_KIND_INVERTER, "Two-level IGBT inverter, MODEL.md 2.2 defaults at 400 V / 450 A",
-     "{\"model\": \"igbt\"}"},
+    {"igbt-400v", API_KIND_INVERTER,
+     "Two-level IGBT inverter, MODEL.md 2.2 defaults at 400 V / 450 A", "{\"model\": \"igbt\"}"},
     {"sic-800v", API_KIND_INVERTER, "Two-level SiC MOSFET inverter, characterised at 800 V / 400 A",
      "{\"model\": \"sic\"}"},
     {"quad-suv-pack", API_KIND_BATTERY, "96s4p NMC pouch cells of 50 Ah: 72.6 kWh, 346 kg of cells",
-     "{\"cells_series\": 96, \"cells_parallel\": 4, \"cell_capacity_ah\": 50, \"cell_mass_kg\": 0.9,"
+     "{\"cells_series\": 96, \"cells_parallel\": 4, \"cell_capacity_ah\": 50, \"cell_mass_kg\": "
+     "0.9,"
      " \"soc_initial\": 0.9, " NMC_OCV ","
-     " \"r0_ohm\": {\"soc\": [0, 0.2, 0.5, 0.8, 1], \"value\": [0.0020, 0.0014, 0.0012, 0.0012, 0.0013]}}"},
-    {"model3-lr-pack", API_KIND_BATTERY, "96s46p cylindrical 2170 NMC cells of 4.8 Ah: 80.1 kWh, 300 kg of cells",
-     "{\"cells_series\": 96, \"cells_parallel\": 46, \"cell_capacity_ah\": 4.8, \"cell_mass_kg\": 0.068,"
+     " \"r0_ohm\": {\"soc\": [0, 0.2, 0.5, 0.8, 1], \"value\": [0.0020, 0.0014, 0.0012, 0.0012, "
+     "0.0013]}}"},
+    {"model3-lr-pack", API_KIND_BATTERY,
+     "96s46p cylindrical 2170 NMC cells of 4.8 Ah: 80.1 kWh, 300 kg of cells",
+     "{\"cells_series\": 96, \"cells_parallel\": 46, \"cell_capacity_ah\": 4.8, \"cell_mass_kg\": "
+     "0.068,"
      " \"soc_initial\": 0.9, " NMC_OCV ","
-     " \"r0_ohm\": {\"soc\": [0, 0.2, 0.5, 0.8, 1], \"value\": [0.032, 0.024, 0.020, 0.020, 0.022]},"
+     " \"r0_ohm\": {\"soc\": [0, 0.2, 0.5, 0.8, 1], \"value\": [0.032, 0.024, 0.020, 0.020, "
+     "0.022]},"
      " \"max_charge_c_rate\": 1.5}"},
 };
 

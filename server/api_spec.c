@@ -6,40 +6,56 @@
  */
 #include "api_spec.h"
 
+#include "api_decode.h"
+#include "api_presets.h"
+
 #include <assert.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "api_decode.h"
-#include "api_presets.h"
-
 static_assert(sizeof(api_tech) == sizeof(int), "enums are decoded as int");
 
 #define ARRAY_LEN(a) (sizeof(a) / sizeof((a)[0]))
-#define NUM(n, st, m, d, l, h, ds)                                                          \
-    {.name = n, .type = API_F_NUM, .off = offsetof(st, m), .def = d, .lo = l, .hi = h,      \
-     .desc = ds}
-#define NUM_POS(n, st, m, d, h, ds)                                                         \
-    {.name = n, .type = API_F_NUM, .off = offsetof(st, m), .def = d, .lo = 0.0,             \
-     .lo_open = true, .hi = h, .desc = ds}
-#define NUM_REQ(n, st, m, l, h, ds)                                                         \
-    {.name = n, .type = API_F_NUM, .off = offsetof(st, m), .required = true, .lo = l,       \
-     .lo_open = true, .hi = h, .desc = ds}
-#define NUM_NULL(n, st, m, l, h, ds)                                                        \
-    {.name = n, .type = API_F_NUM, .off = offsetof(st, m), .nullable = true, .def = NAN,    \
-     .lo = l, .hi = h, .desc = ds}
-#define INT(n, st, m, d, l, h, ds)                                                          \
-    {.name = n, .type = API_F_INT, .off = offsetof(st, m), .def = d, .lo = l, .hi = h,      \
-     .desc = ds}
-#define BOOL(n, st, m, d, ds)                                                               \
-    {.name = n, .type = API_F_BOOL, .off = offsetof(st, m), .def = d, .desc = ds}
-#define ENUM(n, st, m, d, e, ds)                                                            \
-    {.name = n, .type = API_F_ENUM, .off = offsetof(st, m), .def = d, .enums = e, .desc = ds}
-#define SPECIAL(n, st, m, fn, sch, ds)                                                      \
-    {.name = n, .type = API_F_SPECIAL, .off = offsetof(st, m), .special = fn, .schema = sch, \
-     .desc = ds}
+#define NUM(n, st, m, d, l, h, ds)                                                                 \
+    {                                                                                              \
+        .name = n, .type = API_F_NUM, .off = offsetof(st, m), .def = d, .lo = l, .hi = h,          \
+        .desc = ds                                                                                 \
+    }
+#define NUM_POS(n, st, m, d, h, ds)                                                                \
+    {                                                                                              \
+        .name = n, .type = API_F_NUM, .off = offsetof(st, m), .def = d, .lo = 0.0,                 \
+        .lo_open = true, .hi = h, .desc = ds                                                       \
+    }
+#define NUM_REQ(n, st, m, l, h, ds)                                                                \
+    {                                                                                              \
+        .name = n, .type = API_F_NUM, .off = offsetof(st, m), .required = true, .lo = l,           \
+        .lo_open = true, .hi = h, .desc = ds                                                       \
+    }
+#define NUM_NULL(n, st, m, l, h, ds)                                                               \
+    {                                                                                              \
+        .name = n, .type = API_F_NUM, .off = offsetof(st, m), .nullable = true, .def = NAN,        \
+        .lo = l, .hi = h, .desc = ds                                                               \
+    }
+#define INT(n, st, m, d, l, h, ds)                                                                 \
+    {                                                                                              \
+        .name = n, .type = API_F_INT, .off = offsetof(st, m), .def = d, .lo = l, .hi = h,          \
+        .desc = ds                                                                                 \
+    }
+#define BOOL(n, st, m, d, ds)                                                                      \
+    {                                                                                              \
+        .name = n, .type = API_F_BOOL, .off = offsetof(st, m), .def = d, .desc = ds                \
+    }
+#define ENUM(n, st, m, d, e, ds)                                                                   \
+    {                                                                                              \
+        .name = n, .type = API_F_ENUM, .off = offsetof(st, m), .def = d, .enums = e, .desc = ds    \
+    }
+#define SPECIAL(n, st, m, fn, sch, ds)                                                             \
+    {                                                                                              \
+        .name = n, .type = API_F_SPECIAL, .off = offsetof(st, m), .special = fn, .schema = sch,    \
+        .desc = ds                                                                                 \
+    }
 
 /* ---------- special fields ---------- */
 
@@ -51,16 +67,15 @@ static int fail_type(api_error *err, const char *path, const cJSON *item, const 
 }
 
 /* An array of n_min..n_max finite numbers in [lo, hi]; strictly increasing if asked. */
-static int number_array(const cJSON *item, const char *path, size_t n_min, size_t n_max,
-                        double lo, double hi, bool increasing, double *out, size_t *n_out,
-                        api_error *err)
+static int number_array(const cJSON *item, const char *path, size_t n_min, size_t n_max, double lo,
+                        double hi, bool increasing, double *out, size_t *n_out, api_error *err)
 {
     if (!cJSON_IsArray(item))
         return fail_type(err, path, item, "an array of numbers");
     const size_t n = (size_t)cJSON_GetArraySize(item);
     if (n < n_min || n > n_max)
-        return api_fail(err, 422, "out_of_range", path, "%s: %zu values, expected %zu to %zu",
-                        path, n, n_min, n_max);
+        return api_fail(err, 422, "out_of_range", path, "%s: %zu values, expected %zu to %zu", path,
+                        n, n_min, n_max);
     size_t k = 0;
     char ipath[256];
     for (const cJSON *c = item->child; c; c = c->next, k++) {
@@ -70,7 +85,8 @@ static int number_array(const cJSON *item, const char *path, size_t n_min, size_
         if (increasing && k > 0 && !(out[k] > out[k - 1]))
             return api_fail(err, 422, "not_increasing", ipath,
                             "%s: %.17g does not increase on %.17g; the axis must be strictly "
-                            "increasing", ipath, out[k], out[k - 1]);
+                            "increasing",
+                            ipath, out[k], out[k - 1]);
     }
     *n_out = n;
     return 0;
@@ -102,7 +118,8 @@ static int poly_list(const cJSON *item, api_poly_list *l, const char *path, cJSO
     const size_t width = idle ? 2 : 3;
     if (!cJSON_IsArray(item) || cJSON_GetArraySize(item) < 1 ||
         cJSON_GetArraySize(item) > API_POLY_TERMS_MAX)
-        return fail_type(err, path, item, idle ? "1 to 32 terms [i, k]" : "1 to 32 terms [i, j, k]");
+        return fail_type(err, path, item,
+                         idle ? "1 to 32 terms [i, k]" : "1 to 32 terms [i, j, k]");
     char ipath[256];
     for (const cJSON *c = item->child; c; c = c->next, l->n++) {
         api_path_index(ipath, sizeof ipath, path, l->n);
@@ -158,8 +175,7 @@ static int dec_torque_axis(const cJSON *item, void *m, const char *path, cJSON *
 }
 
 /* Table values are checked by the losses check, which knows the axes. */
-static int dec_borrow(const cJSON *item, void *m, const char *path, cJSON **norm,
-                      api_error *err)
+static int dec_borrow(const cJSON *item, void *m, const char *path, cJSON **norm, api_error *err)
 {
     (void)path;
     (void)err;
@@ -168,8 +184,7 @@ static int dec_borrow(const cJSON *item, void *m, const char *path, cJSON **norm
     return 0;
 }
 
-static int dec_spin_loss(const cJSON *item, void *m, const char *path, cJSON **norm,
-                         api_error *err)
+static int dec_spin_loss(const cJSON *item, void *m, const char *path, cJSON **norm, api_error *err)
 {
     double *c = m;
     size_t n = 0;
@@ -220,9 +235,9 @@ static int soc_table(const cJSON *item, api_soc_table *t, const char *path, cJSO
     return 0;
 }
 
-static int soc_table_or_default(const cJSON *item, api_soc_table *t, const char *path,
-                                cJSON **norm, api_error *err, const double *ds, const double *dv,
-                                size_t dn, double lo, double hi)
+static int soc_table_or_default(const cJSON *item, api_soc_table *t, const char *path, cJSON **norm,
+                                api_error *err, const double *ds, const double *dv, size_t dn,
+                                double lo, double hi)
 {
     if (item)
         return soc_table(item, t, path, norm, err, lo, hi);
@@ -277,7 +292,8 @@ static int dec_strategies(const cJSON *item, void *m, const char *path, cJSON **
             s->v[s->n++] = (api_strategy)i;
     } else {
         if (!cJSON_IsArray(item) || cJSON_GetArraySize(item) < 1)
-            return fail_type(err, path, item, "a non-empty array of \"ED\", \"SA\", \"CA\", "
+            return fail_type(err, path, item,
+                             "a non-empty array of \"ED\", \"SA\", \"CA\", "
                              "\"ICA\", \"OPT\"");
         size_t k = 0;
         char ipath[256];
@@ -362,8 +378,10 @@ static int table_values(const cJSON *item, const char *path, size_t n_rows, size
             double x = 0.0;
             if (cJSON_IsNull(c)) {
                 free(v);
-                return api_fail(err, 422, "hole", cpath, "%s: the table has a hole (null); "
-                                "every cell needs a value", cpath);
+                return api_fail(err, 422, "hole", cpath,
+                                "%s: the table has a hole (null); "
+                                "every cell needs a value",
+                                cpath);
             }
             if (api_get_number(c, cpath, lo, hi, &x, err)) {
                 free(v);
@@ -371,8 +389,8 @@ static int table_values(const cJSON *item, const char *path, size_t n_rows, size
             }
             if (lo_open && !(x > lo)) {
                 free(v);
-                return api_fail(err, 422, "out_of_range", cpath,
-                                "%s: %.17g is outside (%g, %g]", cpath, x, lo, hi);
+                return api_fail(err, 422, "out_of_range", cpath, "%s: %.17g is outside (%g, %g]",
+                                cpath, x, lo, hi);
             }
             v[i * n_cols + j] = x;
         }
@@ -414,8 +432,9 @@ static int check_motor(void *dst, const char *path, cJSON *norm, api_error *err)
     if (!(w_base < w_max))
         return api_fail(err, 422, "inconsistent", api_path_join(p, sizeof p, path, "peak_power_w"),
                         "%s: peak power %g W over peak torque %g N m gives a base speed of %.0f "
-                        "rpm, above max_speed_rpm %g", p, m->peak_power_w, m->peak_torque_nm,
-                        ev_rad_s_to_rpm(w_base), m->max_speed_rpm);
+                        "rpm, above max_speed_rpm %g",
+                        p, m->peak_power_w, m->peak_torque_nm, ev_rad_s_to_rpm(w_base),
+                        m->max_speed_rpm);
     if (isnan(m->continuous_torque_nm)) {
         m->continuous_torque_nm = 0.5 * m->peak_torque_nm;
         replace_number(norm, "continuous_torque_nm", m->continuous_torque_nm);
@@ -425,15 +444,13 @@ static int check_motor(void *dst, const char *path, cJSON *norm, api_error *err)
         replace_number(norm, "continuous_power_w", m->continuous_power_w);
     }
     if (m->continuous_torque_nm > m->peak_torque_nm)
-        return api_fail(err, 422, "inconsistent",
-                        api_path_join(p, sizeof p, path, "continuous_torque_nm"),
-                        "%s: %g N m exceeds peak_torque_nm %g", p, m->continuous_torque_nm,
-                        m->peak_torque_nm);
+        return api_fail(
+            err, 422, "inconsistent", api_path_join(p, sizeof p, path, "continuous_torque_nm"),
+            "%s: %g N m exceeds peak_torque_nm %g", p, m->continuous_torque_nm, m->peak_torque_nm);
     if (m->continuous_power_w > m->peak_power_w)
-        return api_fail(err, 422, "inconsistent",
-                        api_path_join(p, sizeof p, path, "continuous_power_w"),
-                        "%s: %g W exceeds peak_power_w %g", p, m->continuous_power_w,
-                        m->peak_power_w);
+        return api_fail(
+            err, 422, "inconsistent", api_path_join(p, sizeof p, path, "continuous_power_w"),
+            "%s: %g W exceeds peak_power_w %g", p, m->continuous_power_w, m->peak_power_w);
     return 0;
 }
 
@@ -483,8 +500,7 @@ static int check_vehicle(void *dst, const char *path, cJSON *norm, api_error *er
         for (size_t i = 0; i < ARRAY_LEN(need); i++)
             if (isnan(have[i]))
                 return api_fail(err, 422, "missing", api_path_join(p, sizeof p, path, need[i]),
-                                "%s is required unless road_load gives coast-down coefficients",
-                                p);
+                                "%s is required unless road_load gives coast-down coefficients", p);
     }
     if (v->cg_to_front_m >= v->wheelbase_m)
         return api_fail(err, 422, "inconsistent", api_path_join(p, sizeof p, path, "cg_to_front_m"),
@@ -510,13 +526,13 @@ static int check_battery(void *dst, const char *path, cJSON *norm, api_error *er
                         "%s: %g must be below soc_max %g", p, b->soc_min, b->soc_max);
     if (b->soc_initial < b->soc_min || b->soc_initial > b->soc_max)
         return api_fail(err, 422, "inconsistent", api_path_join(p, sizeof p, path, "soc_initial"),
-                        "%s: %g is outside [soc_min %g, soc_max %g]", p, b->soc_initial,
-                        b->soc_min, b->soc_max);
+                        "%s: %g is outside [soc_min %g, soc_max %g]", p, b->soc_initial, b->soc_min,
+                        b->soc_max);
     if (!(b->cell_voltage_min_v < b->cell_voltage_max_v))
         return api_fail(err, 422, "inconsistent",
                         api_path_join(p, sizeof p, path, "cell_voltage_min_v"),
-                        "%s: %g V must be below cell_voltage_max_v %g V", p,
-                        b->cell_voltage_min_v, b->cell_voltage_max_v);
+                        "%s: %g V must be below cell_voltage_max_v %g V", p, b->cell_voltage_min_v,
+                        b->cell_voltage_max_v);
     for (size_t i = 1; i < b->ocv_v.n; i++)
         if (b->ocv_v.value[i] < b->ocv_v.value[i - 1]) {
             char q[256];
@@ -542,31 +558,47 @@ static int check_options(void *dst, const char *path, cJSON *norm, api_error *er
 
 /* ---------- field tables ---------- */
 
-#define AXIS_SCHEMA "{\"type\": \"array\", \"items\": {\"type\": \"number\"}, \"minItems\": 2, \"maxItems\": 256}"
-#define GRID_SCHEMA "{\"type\": \"array\", \"items\": {\"type\": \"array\", \"items\": {\"type\": \"number\"}}}"
+#define AXIS_SCHEMA                                                                                \
+    "{\"type\": \"array\", \"items\": {\"type\": \"number\"}, \"minItems\": 2, \"maxItems\": 256}"
+#define GRID_SCHEMA                                                                                \
+    "{\"type\": \"array\", \"items\": {\"type\": \"array\", \"items\": {\"type\": \"number\"}}}"
 #define SOC_SCHEMA                                                                                 \
-    "{\"type\": \"object\", \"additionalProperties\": false, \"required\": [\"soc\", \"value\"], "    \
+    "{\"type\": \"object\", \"additionalProperties\": false, \"required\": [\"soc\", \"value\"], " \
     "\"properties\": {\"soc\": " AXIS_SCHEMA ", \"value\": " AXIS_SCHEMA "}}"
 
 static const api_fdesc poly_fields[] = {
-    SPECIAL("terms", api_losses, terms, dec_terms,
-            "{\"type\": \"array\", \"items\": {\"type\": \"array\", \"items\": {\"type\": \"number\"}, \"minItems\": 3, \"maxItems\": 3}, \"minItems\": 1, \"maxItems\": 32}",
-            "loss W = sum of k w^i |T|^j over [i, j, k], w in rad/s and T in N m at the motor shaft"),
+    SPECIAL(
+        "terms", api_losses, terms, dec_terms,
+        "{\"type\": \"array\", \"items\": {\"type\": \"array\", \"items\": {\"type\": \"number\"}, "
+        "\"minItems\": 3, \"maxItems\": 3}, \"minItems\": 1, \"maxItems\": 32}",
+        "loss W = sum of k w^i |T|^j over [i, j, k], w in rad/s and T in N m at the motor shaft"),
     SPECIAL("idle_terms", api_losses, idle_terms, dec_idle_terms,
-            "{\"type\": [\"array\", \"null\"], \"items\": {\"type\": \"array\", \"items\": {\"type\": \"number\"}, \"minItems\": 2, \"maxItems\": 2}, \"maxItems\": 32}",
-            "idle loss W = sum of k w^i over [i, k]; null: the active loss at T = 0 (no idle discount)"),
+            "{\"type\": [\"array\", \"null\"], \"items\": {\"type\": \"array\", \"items\": "
+            "{\"type\": \"number\"}, \"minItems\": 2, \"maxItems\": 2}, \"maxItems\": 32}",
+            "idle loss W = sum of k w^i over [i, k]; null: the active loss at T = 0 (no idle "
+            "discount)"),
 };
 static const api_fdesc table_fields[] = {
-    SPECIAL("speed_rpm", api_losses, speed_rpm, dec_speed_axis, AXIS_SCHEMA, "speed axis, rpm, increasing"),
-    SPECIAL("torque_nm", api_losses, torque_nm, dec_torque_axis, AXIS_SCHEMA, "torque axis, N m, increasing, both signs"),
-    SPECIAL("loss_w", api_losses, values_json, dec_borrow, GRID_SCHEMA, "loss W, rows by speed, columns by torque"),
-    SPECIAL("idle_loss_w", api_losses, idle_json, dec_borrow, "{\"type\": \"array\", \"items\": {\"type\": \"number\"}}", "loss W when idle, per speed"),
+    SPECIAL("speed_rpm", api_losses, speed_rpm, dec_speed_axis, AXIS_SCHEMA,
+            "speed axis, rpm, increasing"),
+    SPECIAL("torque_nm", api_losses, torque_nm, dec_torque_axis, AXIS_SCHEMA,
+            "torque axis, N m, increasing, both signs"),
+    SPECIAL("loss_w", api_losses, values_json, dec_borrow, GRID_SCHEMA,
+            "loss W, rows by speed, columns by torque"),
+    SPECIAL("idle_loss_w", api_losses, idle_json, dec_borrow,
+            "{\"type\": \"array\", \"items\": {\"type\": \"number\"}}",
+            "loss W when idle, per speed"),
 };
 static const api_fdesc eff_table_fields[] = {
-    SPECIAL("speed_rpm", api_losses, speed_rpm, dec_speed_axis, AXIS_SCHEMA, "speed axis, rpm, increasing"),
-    SPECIAL("torque_nm", api_losses, torque_nm, dec_torque_axis, AXIS_SCHEMA, "torque axis, N m, increasing, both signs"),
-    SPECIAL("efficiency", api_losses, values_json, dec_borrow, GRID_SCHEMA, "efficiency in (0, 1], rows by speed, columns by torque"),
-    SPECIAL("idle_loss_w", api_losses, idle_json, dec_borrow, "{\"type\": \"array\", \"items\": {\"type\": \"number\"}}", "loss W when idle, per speed"),
+    SPECIAL("speed_rpm", api_losses, speed_rpm, dec_speed_axis, AXIS_SCHEMA,
+            "speed axis, rpm, increasing"),
+    SPECIAL("torque_nm", api_losses, torque_nm, dec_torque_axis, AXIS_SCHEMA,
+            "torque axis, N m, increasing, both signs"),
+    SPECIAL("efficiency", api_losses, values_json, dec_borrow, GRID_SCHEMA,
+            "efficiency in (0, 1], rows by speed, columns by torque"),
+    SPECIAL("idle_loss_w", api_losses, idle_json, dec_borrow,
+            "{\"type\": \"array\", \"items\": {\"type\": \"number\"}}",
+            "loss W when idle, per speed"),
 };
 static const api_variant loss_variants[] = {
     {"physical", NULL, 0},
@@ -574,53 +606,81 @@ static const api_variant loss_variants[] = {
     {"table", table_fields, ARRAY_LEN(table_fields)},
     {"efficiency_table", eff_table_fields, ARRAY_LEN(eff_table_fields)},
 };
-static const api_odesc losses_desc = {
-    .name = "losses", .tag = "model", .tag_off = offsetof(api_losses, model),
-    .variants = loss_variants, .n_variants = ARRAY_LEN(loss_variants), .default_variant = 0,
-    .check = check_losses, .desc = "motor loss model (MODEL.md 2.1)"};
+static const api_odesc losses_desc = {.name = "losses",
+                                      .tag = "model",
+                                      .tag_off = offsetof(api_losses, model),
+                                      .variants = loss_variants,
+                                      .n_variants = ARRAY_LEN(loss_variants),
+                                      .default_variant = 0,
+                                      .check = check_losses,
+                                      .desc = "motor loss model (MODEL.md 2.1)"};
 
 static const char *const tech_names[] = {"pmsm", "im", "srm", NULL};
 static const api_fdesc motor_fields[] = {
-    ENUM("technology", api_motor, technology, 0, tech_names, "pmsm, im (induction) or srm (switched reluctance)"),
+    ENUM("technology", api_motor, technology, 0, tech_names,
+         "pmsm, im (induction) or srm (switched reluctance)"),
     NUM_REQ("peak_torque_nm", api_motor, peak_torque_nm, 0.0, 20000.0, "peak torque, N m"),
     NUM_REQ("peak_power_w", api_motor, peak_power_w, 0.0, 2e6, "peak power, W"),
     NUM_REQ("max_speed_rpm", api_motor, max_speed_rpm, 0.0, 60000.0, "maximum speed, rpm"),
-    NUM_NULL("continuous_torque_nm", api_motor, continuous_torque_nm, 0.0, 20000.0, "continuous torque, N m; null: half the peak"),
-    NUM_NULL("continuous_power_w", api_motor, continuous_power_w, 0.0, 2e6, "continuous power, W; null: half the peak"),
-    NUM("rotor_inertia_kgm2", api_motor, rotor_inertia_kgm2, 0.03, 0.0, 10.0, "rotor inertia, kg m^2"),
-    NUM_POS("generating_torque_scale", api_motor, generating_torque_scale, 1.0, 2.0, "generating envelope over the motoring one"),
-    {.name = "losses", .type = API_F_OBJ, .off = offsetof(api_motor, losses), .sub = &losses_desc,
+    NUM_NULL("continuous_torque_nm", api_motor, continuous_torque_nm, 0.0, 20000.0,
+             "continuous torque, N m; null: half the peak"),
+    NUM_NULL("continuous_power_w", api_motor, continuous_power_w, 0.0, 2e6,
+             "continuous power, W; null: half the peak"),
+    NUM("rotor_inertia_kgm2", api_motor, rotor_inertia_kgm2, 0.03, 0.0, 10.0,
+        "rotor inertia, kg m^2"),
+    NUM_POS("generating_torque_scale", api_motor, generating_torque_scale, 1.0, 2.0,
+            "generating envelope over the motoring one"),
+    {.name = "losses",
+     .type = API_F_OBJ,
+     .off = offsetof(api_motor, losses),
+     .sub = &losses_desc,
      .desc = "loss model; omitted: physical"},
 };
-static const api_odesc motor_desc = {.name = "motor", .fields = motor_fields,
-                                     .n_fields = ARRAY_LEN(motor_fields), .check = check_motor};
+static const api_odesc motor_desc = {.name = "motor",
+                                     .fields = motor_fields,
+                                     .n_fields = ARRAY_LEN(motor_fields),
+                                     .check = check_motor};
 
 static const api_fdesc igbt_fields[] = {
     NUM("v_ce0_v", api_inverter, v_ce0_v, 0.8, 0.0, 10.0, "IGBT threshold voltage, V"),
     NUM("r_ce_ohm", api_inverter, r_ce_ohm, 0.001, 0.0, 1.0, "IGBT slope resistance, ohm"),
     NUM("v_f0_v", api_inverter, v_f0_v, 0.9, 0.0, 10.0, "diode threshold voltage, V"),
     NUM("r_f_ohm", api_inverter, r_f_ohm, 0.0008, 0.0, 1.0, "diode slope resistance, ohm"),
-    NUM("e_on_off_j", api_inverter, e_on_off_j, 0.040, 0.0, 10.0, "turn-on + turn-off energy at v_ref_v, i_ref_a, J"),
+    NUM("e_on_off_j", api_inverter, e_on_off_j, 0.040, 0.0, 10.0,
+        "turn-on + turn-off energy at v_ref_v, i_ref_a, J"),
     NUM("e_rr_j", api_inverter, e_rr_j, 0.008, 0.0, 10.0, "diode reverse-recovery energy, J"),
-    NUM_POS("v_ref_v", api_inverter, v_ref_v, 400.0, 5000.0, "reference voltage of the switching energies, V"),
-    NUM_POS("i_ref_a", api_inverter, i_ref_a, 450.0, 10000.0, "reference current of the switching energies, A"),
-    NUM_POS("switching_frequency_hz", api_inverter, switching_frequency_hz, 10000.0, 200000.0, "PWM frequency, Hz"),
+    NUM_POS("v_ref_v", api_inverter, v_ref_v, 400.0, 5000.0,
+            "reference voltage of the switching energies, V"),
+    NUM_POS("i_ref_a", api_inverter, i_ref_a, 450.0, 10000.0,
+            "reference current of the switching energies, A"),
+    NUM_POS("switching_frequency_hz", api_inverter, switching_frequency_hz, 10000.0, 200000.0,
+            "PWM frequency, Hz"),
     NUM("standby_w", api_inverter, standby_w, 30.0, 0.0, 5000.0, "loss when active, W"),
 };
 static const api_fdesc sic_fields[] = {
     NUM("r_ds_on_ohm", api_inverter, r_ce_ohm, 0.003, 0.0, 1.0, "MOSFET on-resistance, ohm"),
-    NUM("v_f0_v", api_inverter, v_f0_v, 0.0, 0.0, 10.0, "body-diode threshold, V (0: synchronous rectification)"),
+    NUM("v_f0_v", api_inverter, v_f0_v, 0.0, 0.0, 10.0,
+        "body-diode threshold, V (0: synchronous rectification)"),
     NUM("r_f_ohm", api_inverter, r_f_ohm, 0.003, 0.0, 1.0, "reverse-conduction resistance, ohm"),
-    NUM("e_on_off_j", api_inverter, e_on_off_j, 0.012, 0.0, 10.0, "turn-on + turn-off energy at v_ref_v, i_ref_a, J"),
+    NUM("e_on_off_j", api_inverter, e_on_off_j, 0.012, 0.0, 10.0,
+        "turn-on + turn-off energy at v_ref_v, i_ref_a, J"),
     NUM("e_rr_j", api_inverter, e_rr_j, 0.0005, 0.0, 10.0, "reverse-recovery energy, J"),
-    NUM_POS("v_ref_v", api_inverter, v_ref_v, 800.0, 5000.0, "reference voltage of the switching energies, V"),
-    NUM_POS("i_ref_a", api_inverter, i_ref_a, 400.0, 10000.0, "reference current of the switching energies, A"),
-    NUM_POS("switching_frequency_hz", api_inverter, switching_frequency_hz, 10000.0, 200000.0, "PWM frequency, Hz"),
+    NUM_POS("v_ref_v", api_inverter, v_ref_v, 800.0, 5000.0,
+            "reference voltage of the switching energies, V"),
+    NUM_POS("i_ref_a", api_inverter, i_ref_a, 400.0, 10000.0,
+            "reference current of the switching energies, A"),
+    NUM_POS("switching_frequency_hz", api_inverter, switching_frequency_hz, 10000.0, 200000.0,
+            "PWM frequency, Hz"),
     NUM("standby_w", api_inverter, standby_w, 30.0, 0.0, 5000.0, "loss when active, W"),
 };
 static const api_fdesc const_inv_fields[] = {
-    {.name = "efficiency", .type = API_F_NUM, .off = offsetof(api_inverter, efficiency), .def = 0.97,
-     .lo = 0.5, .hi = 1.0, .desc = "constant efficiency"},
+    {.name = "efficiency",
+     .type = API_F_NUM,
+     .off = offsetof(api_inverter, efficiency),
+     .def = 0.97,
+     .lo = 0.5,
+     .hi = 1.0,
+     .desc = "constant efficiency"},
     NUM("standby_w", api_inverter, standby_w, 0.0, 0.0, 5000.0, "loss when active, W"),
 };
 static const api_variant inverter_variants[] = {
@@ -629,81 +689,141 @@ static const api_variant inverter_variants[] = {
     {"constant", const_inv_fields, ARRAY_LEN(const_inv_fields)},
     {"ideal", NULL, 0},
 };
-static const api_odesc inverter_desc = {
-    .name = "inverter", .tag = "model", .tag_off = offsetof(api_inverter, model),
-    .variants = inverter_variants, .n_variants = ARRAY_LEN(inverter_variants),
-    .default_variant = 0, .desc = "two-level three-phase inverter (MODEL.md 2.2)"};
+static const api_odesc inverter_desc = {.name = "inverter",
+                                        .tag = "model",
+                                        .tag_off = offsetof(api_inverter, model),
+                                        .variants = inverter_variants,
+                                        .n_variants = ARRAY_LEN(inverter_variants),
+                                        .default_variant = 0,
+                                        .desc = "two-level three-phase inverter (MODEL.md 2.2)"};
 
 static const api_fdesc gearbox_fields[] = {
-    NUM_REQ("ratio", api_gearbox, ratio, 0.0, 40.0, "single-speed ratio i_g (motor speed over wheel speed)"),
-    {.name = "mesh_efficiency", .type = API_F_NUM, .off = offsetof(api_gearbox, mesh_efficiency),
-     .def = 0.98, .lo = 0.5, .hi = 1.0, .desc = "mesh efficiency"},
+    NUM_REQ("ratio", api_gearbox, ratio, 0.0, 40.0,
+            "single-speed ratio i_g (motor speed over wheel speed)"),
+    {.name = "mesh_efficiency",
+     .type = API_F_NUM,
+     .off = offsetof(api_gearbox, mesh_efficiency),
+     .def = 0.98,
+     .lo = 0.5,
+     .hi = 1.0,
+     .desc = "mesh efficiency"},
     SPECIAL("spin_loss_nm", api_gearbox, spin_loss_nm, dec_spin_loss,
-            "{\"type\": \"array\", \"items\": {\"type\": \"number\", \"minimum\": 0}, \"minItems\": 2, \"maxItems\": 2, \"default\": [0.04, 3.5e-5]}",
+            "{\"type\": \"array\", \"items\": {\"type\": \"number\", \"minimum\": 0}, "
+            "\"minItems\": 2, \"maxItems\": 2, \"default\": [0.04, 3.5e-5]}",
             "spin loss torque c0 + c1 w at the input, [N m, N m/(rad/s)]"),
     BOOL("decoupler", api_gearbox, decoupler, 0, "a clutch that disconnects an idle motor"),
-    NUM("inertia_kgm2", api_gearbox, inertia_kgm2, 0.005, 0.0, 10.0, "gearbox inertia at its input, kg m^2"),
+    NUM("inertia_kgm2", api_gearbox, inertia_kgm2, 0.005, 0.0, 10.0,
+        "gearbox inertia at its input, kg m^2"),
 };
-static const api_odesc gearbox_desc = {.name = "gearbox", .fields = gearbox_fields,
-                                       .n_fields = ARRAY_LEN(gearbox_fields)};
+static const api_odesc gearbox_desc = {
+    .name = "gearbox", .fields = gearbox_fields, .n_fields = ARRAY_LEN(gearbox_fields)};
 
 static const api_fdesc drivetrain_fields[] = {
-    {.name = "motor", .type = API_F_OBJ, .off = offsetof(api_drivetrain, motor), .required = true, .sub = &motor_desc,
+    {.name = "motor",
+     .type = API_F_OBJ,
+     .off = offsetof(api_drivetrain, motor),
+     .required = true,
+     .sub = &motor_desc,
      .desc = "traction motor: ratings and loss model"},
-    {.name = "inverter", .type = API_F_OBJ, .off = offsetof(api_drivetrain, inverter), .sub = &inverter_desc,
+    {.name = "inverter",
+     .type = API_F_OBJ,
+     .off = offsetof(api_drivetrain, inverter),
+     .sub = &inverter_desc,
      .desc = "inverter; omitted: igbt with MODEL.md defaults"},
-    {.name = "gearbox", .type = API_F_OBJ, .off = offsetof(api_drivetrain, gearbox), .required = true, .sub = &gearbox_desc,
+    {.name = "gearbox",
+     .type = API_F_OBJ,
+     .off = offsetof(api_drivetrain, gearbox),
+     .required = true,
+     .sub = &gearbox_desc,
      .desc = "single-speed gearbox"},
 };
-static const api_odesc drivetrain_desc = {.name = "drivetrain", .fields = drivetrain_fields,
+static const api_odesc drivetrain_desc = {.name = "drivetrain",
+                                          .fields = drivetrain_fields,
                                           .n_fields = ARRAY_LEN(drivetrain_fields),
                                           .desc = "motor + inverter + single-speed gearbox"};
 
 static const char *const layout_names[] = {"independent", "axle", "none", NULL};
 static const api_fdesc axle_fields[] = {
-    ENUM("layout", api_axle, layout, 0, layout_names, "independent: one drivetrain per wheel; axle: one with an open differential; none"),
-    {.name = "drivetrain", .type = API_F_OBJ, .off = offsetof(api_axle, drivetrain), .nullable = true,
-     .flag_off = offsetof(api_axle, has_drivetrain), .sub = &drivetrain_desc},
+    ENUM("layout", api_axle, layout, 0, layout_names,
+         "independent: one drivetrain per wheel; axle: one with an open differential; none"),
+    {.name = "drivetrain",
+     .type = API_F_OBJ,
+     .off = offsetof(api_axle, drivetrain),
+     .nullable = true,
+     .flag_off = offsetof(api_axle, has_drivetrain),
+     .sub = &drivetrain_desc},
 };
-static const api_odesc axle_desc = {.name = "axle", .fields = axle_fields,
-                                    .n_fields = ARRAY_LEN(axle_fields), .check = check_axle};
+static const api_odesc axle_desc = {
+    .name = "axle", .fields = axle_fields, .n_fields = ARRAY_LEN(axle_fields), .check = check_axle};
 
 static const api_fdesc road_load_fields[] = {
     NUM("a_n", api_road_load, a_n, 0.0, 0.0, 20000.0, "coast-down A, N"),
     NUM("b_n_per_mps", api_road_load, b_n_per_mps, 0.0, -100.0, 1000.0, "coast-down B, N/(m/s)"),
     NUM("c_n_per_mps2", api_road_load, c_n_per_mps2, 0.0, 0.0, 50.0, "coast-down C, N/(m/s)^2"),
 };
-static const api_odesc road_load_desc = {.name = "road_load", .fields = road_load_fields,
-                                         .n_fields = ARRAY_LEN(road_load_fields),
-                                         .desc = "EPA target coefficients: F = A + B V + C V^2 on level road"};
+static const api_odesc road_load_desc = {
+    .name = "road_load",
+    .fields = road_load_fields,
+    .n_fields = ARRAY_LEN(road_load_fields),
+    .desc = "EPA target coefficients: F = A + B V + C V^2 on level road"};
 
 static const api_fdesc vehicle_fields[] = {
     NUM_REQ("mass_kg", api_vehicle, mass_kg, 0.0, 100000.0, "curb or test mass, kg"),
     NUM("payload_kg", api_vehicle, payload_kg, 0.0, 0.0, 50000.0, "payload added to mass_kg, kg"),
     NUM_REQ("wheel_radius_m", api_vehicle, wheel_radius_m, 0.0, 2.0, "dynamic wheel radius, m"),
     NUM_REQ("wheelbase_m", api_vehicle, wheelbase_m, 0.0, 20.0, "wheelbase, m"),
-    NUM_REQ("cg_to_front_m", api_vehicle, cg_to_front_m, 0.0, 20.0, "centre of gravity to front axle, m"),
+    NUM_REQ("cg_to_front_m", api_vehicle, cg_to_front_m, 0.0, 20.0,
+            "centre of gravity to front axle, m"),
     NUM_REQ("cg_height_m", api_vehicle, cg_height_m, 0.0, 5.0, "centre of gravity height, m"),
     NUM("track_m", api_vehicle, track_m, 1.6, 0.3, 5.0, "track width, m"),
-    {.name = "drag_coefficient", .type = API_F_NUM, .off = offsetof(api_vehicle, drag_coefficient),
-     .required = true, .nullable = true, .lo = 0.0, .lo_open = true, .hi = 3.0, .desc = "drag coefficient C_d; required unless road_load is given"},
-    {.name = "frontal_area_m2", .type = API_F_NUM, .off = offsetof(api_vehicle, frontal_area_m2),
-     .required = true, .nullable = true, .lo = 0.0, .lo_open = true, .hi = 30.0, .desc = "frontal area, m^2; required unless road_load is given"},
-    {.name = "rolling_resistance", .type = API_F_NUM, .off = offsetof(api_vehicle, rolling_resistance),
-     .required = true, .nullable = true, .lo = 0.0, .hi = 0.1, .desc = "rolling resistance coefficient f0; required unless road_load is given"},
-    NUM("rolling_resistance_speed_s2_m2", api_vehicle, rolling_resistance_speed_s2_m2, 0.0, 0.0, 1e-3,
-        "speed term f2 of f_r = f0 + f2 V^2, s^2/m^2"),
-    {.name = "road_load", .type = API_F_OBJ, .off = offsetof(api_vehicle, road_load), .nullable = true,
-     .flag_off = offsetof(api_vehicle, has_road_load), .sub = &road_load_desc,
+    {.name = "drag_coefficient",
+     .type = API_F_NUM,
+     .off = offsetof(api_vehicle, drag_coefficient),
+     .required = true,
+     .nullable = true,
+     .lo = 0.0,
+     .lo_open = true,
+     .hi = 3.0,
+     .desc = "drag coefficient C_d; required unless road_load is given"},
+    {.name = "frontal_area_m2",
+     .type = API_F_NUM,
+     .off = offsetof(api_vehicle, frontal_area_m2),
+     .required = true,
+     .nullable = true,
+     .lo = 0.0,
+     .lo_open = true,
+     .hi = 30.0,
+     .desc = "frontal area, m^2; required unless road_load is given"},
+    {.name = "rolling_resistance",
+     .type = API_F_NUM,
+     .off = offsetof(api_vehicle, rolling_resistance),
+     .required = true,
+     .nullable = true,
+     .lo = 0.0,
+     .hi = 0.1,
+     .desc = "rolling resistance coefficient f0; required unless road_load is given"},
+    NUM("rolling_resistance_speed_s2_m2", api_vehicle, rolling_resistance_speed_s2_m2, 0.0, 0.0,
+        1e-3, "speed term f2 of f_r = f0 + f2 V^2, s^2/m^2"),
+    {.name = "road_load",
+     .type = API_F_OBJ,
+     .off = offsetof(api_vehicle, road_load),
+     .nullable = true,
+     .flag_off = offsetof(api_vehicle, has_road_load),
+     .sub = &road_load_desc,
      .desc = "coast-down coefficients instead of drag and rolling resistance"},
-    NUM("wheel_inertia_kgm2", api_vehicle, wheel_inertia_kgm2, 1.0, 0.0, 100.0, "inertia of one wheel with tyre, kg m^2"),
+    NUM("wheel_inertia_kgm2", api_vehicle, wheel_inertia_kgm2, 1.0, 0.0, 100.0,
+        "inertia of one wheel with tyre, kg m^2"),
     NUM_POS("adhesion", api_vehicle, adhesion, 0.9, 2.0, "tyre-road friction coefficient"),
     NUM("air_density_kg_m3", api_vehicle, air_density_kg_m3, 1.2, 0.5, 2.0, "air density, kg/m^3"),
-    NUM("aux_power_w", api_vehicle, aux_power_w, 300.0, 0.0, 50000.0, "auxiliary load on the battery, W"),
-    NUM("wind_speed_kmh", api_vehicle, wind_speed_kmh, 0.0, -200.0, 200.0, "wind along the direction of travel (tail wind positive), km/h"),
-    NUM_NULL("speed_limit_kmh", api_vehicle, speed_limit_kmh, 5.0, 600.0, "electronic top-speed limiter, km/h; null: none"),
+    NUM("aux_power_w", api_vehicle, aux_power_w, 300.0, 0.0, 50000.0,
+        "auxiliary load on the battery, W"),
+    NUM("wind_speed_kmh", api_vehicle, wind_speed_kmh, 0.0, -200.0, 200.0,
+        "wind along the direction of travel (tail wind positive), km/h"),
+    NUM_NULL("speed_limit_kmh", api_vehicle, speed_limit_kmh, 5.0, 600.0,
+             "electronic top-speed limiter, km/h; null: none"),
 };
-static const api_odesc vehicle_desc = {.name = "vehicle", .fields = vehicle_fields,
+static const api_odesc vehicle_desc = {.name = "vehicle",
+                                       .fields = vehicle_fields,
                                        .n_fields = ARRAY_LEN(vehicle_fields),
                                        .check = check_vehicle};
 
@@ -715,58 +835,110 @@ static const api_fdesc battery_fields[] = {
     NUM("soc_initial", api_battery, soc_initial, 0.9, 0.0, 1.0, "state of charge at the start"),
     NUM("soc_min", api_battery, soc_min, 0.05, 0.0, 1.0, "lowest usable state of charge"),
     NUM("soc_max", api_battery, soc_max, 1.0, 0.0, 1.0, "highest usable state of charge"),
-    SPECIAL("ocv_v", api_battery, ocv_v, dec_ocv, SOC_SCHEMA, "cell open-circuit voltage over SOC, V (default: NMC, MODEL.md 3)"),
-    SPECIAL("r0_ohm", api_battery, r0_ohm, dec_r0, SOC_SCHEMA, "cell ohmic resistance over SOC, ohm"),
-    NUM("rc_resistance_ohm", api_battery, rc_resistance_ohm, 0.0, 0.0, 10.0, "cell RC-branch resistance, ohm (0: Rint model)"),
-    NUM("rc_capacitance_f", api_battery, rc_capacitance_f, 0.0, 0.0, 1e7, "cell RC-branch capacitance, F"),
-    NUM_POS("max_discharge_c_rate", api_battery, max_discharge_c_rate, 5.0, 100.0, "discharge current limit, C"),
-    NUM_POS("max_charge_c_rate", api_battery, max_charge_c_rate, 2.0, 100.0, "charge (regen) current limit, C"),
-    NUM_POS("cell_voltage_min_v", api_battery, cell_voltage_min_v, 2.8, 6.0, "lowest cell terminal voltage, V"),
-    NUM_POS("cell_voltage_max_v", api_battery, cell_voltage_max_v, 4.25, 6.0, "highest cell terminal voltage, V"),
-    {.name = "charge_efficiency", .type = API_F_NUM, .off = offsetof(api_battery, charge_efficiency),
-     .def = 0.90, .lo = 0.5, .hi = 1.0, .desc = "wall to battery efficiency of the charger"},
+    SPECIAL("ocv_v", api_battery, ocv_v, dec_ocv, SOC_SCHEMA,
+            "cell open-circuit voltage over SOC, V (default: NMC, MODEL.md 3)"),
+    SPECIAL("r0_ohm", api_battery, r0_ohm, dec_r0, SOC_SCHEMA,
+            "cell ohmic resistance over SOC, ohm"),
+    NUM("rc_resistance_ohm", api_battery, rc_resistance_ohm, 0.0, 0.0, 10.0,
+        "cell RC-branch resistance, ohm (0: Rint model)"),
+    NUM("rc_capacitance_f", api_battery, rc_capacitance_f, 0.0, 0.0, 1e7,
+        "cell RC-branch capacitance, F"),
+    NUM_POS("max_discharge_c_rate", api_battery, max_discharge_c_rate, 5.0, 100.0,
+            "discharge current limit, C"),
+    NUM_POS("max_charge_c_rate", api_battery, max_charge_c_rate, 2.0, 100.0,
+            "charge (regen) current limit, C"),
+    NUM_POS("cell_voltage_min_v", api_battery, cell_voltage_min_v, 2.8, 6.0,
+            "lowest cell terminal voltage, V"),
+    NUM_POS("cell_voltage_max_v", api_battery, cell_voltage_max_v, 4.25, 6.0,
+            "highest cell terminal voltage, V"),
+    {.name = "charge_efficiency",
+     .type = API_F_NUM,
+     .off = offsetof(api_battery, charge_efficiency),
+     .def = 0.90,
+     .lo = 0.5,
+     .hi = 1.0,
+     .desc = "wall to battery efficiency of the charger"},
 };
-static const api_odesc battery_desc = {.name = "battery", .fields = battery_fields,
+static const api_odesc battery_desc = {.name = "battery",
+                                       .fields = battery_fields,
                                        .n_fields = ARRAY_LEN(battery_fields),
                                        .check = check_battery};
 
 static const char *const model_names[] = {"quasi-static", "forward", NULL};
 static const api_fdesc options_fields[] = {
-    ENUM("model", api_options, model, 0, model_names, "quasi-static backward model or forward model with a PI driver"),
-    {.name = "dt_s", .type = API_F_NUM, .off = offsetof(api_options, dt_s), .def = 1.0, .lo = 0.001, .hi = 10.0,
+    ENUM("model", api_options, model, 0, model_names,
+         "quasi-static backward model or forward model with a PI driver"),
+    {.name = "dt_s",
+     .type = API_F_NUM,
+     .off = offsetof(api_options, dt_s),
+     .def = 1.0,
+     .lo = 0.001,
+     .hi = 10.0,
      .desc = "time step, s; smaller than the cycle's sample interval resamples it"},
     BOOL("traces", api_options, traces, 0, "return per-step traces"),
-    NUM("front_ratio_min", api_options, front_ratio_min, 0.5, 0.0, 1.0, "lowest front-to-total torque ratio r"),
-    NUM("regen_full_kmh", api_options, regen_full_kmh, 10.0, 0.0, 100.0, "full regenerative braking above, km/h"),
-    NUM("regen_min_kmh", api_options, regen_min_kmh, 3.0, 0.0, 100.0, "no regenerative braking below, km/h"),
+    NUM("front_ratio_min", api_options, front_ratio_min, 0.5, 0.0, 1.0,
+        "lowest front-to-total torque ratio r"),
+    NUM("regen_full_kmh", api_options, regen_full_kmh, 10.0, 0.0, 100.0,
+        "full regenerative braking above, km/h"),
+    NUM("regen_min_kmh", api_options, regen_min_kmh, 3.0, 0.0, 100.0,
+        "no regenerative braking below, km/h"),
     SPECIAL("gradeability_speeds_kmh", api_options, gradeability_speeds_kmh, dec_grade_speeds,
-            "{\"type\": \"array\", \"items\": {\"type\": \"number\", \"minimum\": 0}, \"minItems\": 1, \"maxItems\": 16, \"default\": [10, 30, 60, 100]}",
+            "{\"type\": \"array\", \"items\": {\"type\": \"number\", \"minimum\": 0}, "
+            "\"minItems\": 1, \"maxItems\": 16, \"default\": [10, 30, 60, 100]}",
             "speeds at which perf reports gradeability, km/h"),
 };
-static const api_odesc options_desc = {.name = "options", .fields = options_fields,
+static const api_odesc options_desc = {.name = "options",
+                                       .fields = options_fields,
                                        .n_fields = ARRAY_LEN(options_fields),
                                        .check = check_options};
 
 static const api_fdesc spec_fields[] = {
-    SPECIAL("name", api_spec, name, dec_name, "{\"type\": \"string\", \"minLength\": 1, \"maxLength\": 63, \"default\": \"custom\"}", "name of the vehicle or study"),
-    {.name = "vehicle", .type = API_F_OBJ, .off = offsetof(api_spec, vehicle), .required = true, .sub = &vehicle_desc,
+    SPECIAL("name", api_spec, name, dec_name,
+            "{\"type\": \"string\", \"minLength\": 1, \"maxLength\": 63, \"default\": \"custom\"}",
+            "name of the vehicle or study"),
+    {.name = "vehicle",
+     .type = API_F_OBJ,
+     .off = offsetof(api_spec, vehicle),
+     .required = true,
+     .sub = &vehicle_desc,
      .desc = "body, tyres and environment"},
-    {.name = "front", .type = API_F_OBJ, .off = offsetof(api_spec, front), .required = true, .sub = &axle_desc,
+    {.name = "front",
+     .type = API_F_OBJ,
+     .off = offsetof(api_spec, front),
+     .required = true,
+     .sub = &axle_desc,
      .desc = "front axle: layout and drivetrain"},
-    {.name = "rear", .type = API_F_OBJ, .off = offsetof(api_spec, rear), .sub = &axle_desc,
+    {.name = "rear",
+     .type = API_F_OBJ,
+     .off = offsetof(api_spec, rear),
+     .sub = &axle_desc,
      .desc = "rear axle; omitted: the same as front"},
-    {.name = "battery", .type = API_F_OBJ, .off = offsetof(api_spec, battery), .sub = &battery_desc,
+    {.name = "battery",
+     .type = API_F_OBJ,
+     .off = offsetof(api_spec, battery),
+     .sub = &battery_desc,
      .desc = "traction battery; omitted: every default"},
     SPECIAL("cycle", api_spec, cycle, dec_cycle,
-            "{\"oneOf\": [{\"type\": \"string\"}, {\"type\": \"object\", \"additionalProperties\": false, \"properties\": {\"name\": {\"type\": \"string\"}, \"time_s\": {\"type\": \"array\", \"items\": {\"type\": \"number\"}}, \"speed_kmh\": {\"type\": \"array\", \"items\": {\"type\": \"number\"}}, \"grade_pct\": {\"type\": \"array\", \"items\": {\"type\": \"number\"}}, \"csv\": {\"type\": \"string\"}}}], \"default\": \"wltc_class3b\"}",
+            "{\"oneOf\": [{\"type\": \"string\"}, {\"type\": \"object\", \"additionalProperties\": "
+            "false, \"properties\": {\"name\": {\"type\": \"string\"}, \"time_s\": {\"type\": "
+            "\"array\", \"items\": {\"type\": \"number\"}}, \"speed_kmh\": {\"type\": \"array\", "
+            "\"items\": {\"type\": \"number\"}}, \"grade_pct\": {\"type\": \"array\", \"items\": "
+            "{\"type\": \"number\"}}, \"csv\": {\"type\": \"string\"}}}], \"default\": "
+            "\"wltc_class3b\"}",
             "a built-in cycle name, arrays of time, speed and optional grade, or CSV text"),
     SPECIAL("strategies", api_spec, strategies, dec_strategies,
-            "{\"type\": \"array\", \"items\": {\"enum\": [\"ED\", \"SA\", \"CA\", \"ICA\", \"OPT\"]}, \"minItems\": 1, \"uniqueItems\": true, \"default\": [\"ED\", \"SA\", \"CA\", \"ICA\", \"OPT\"]}",
+            "{\"type\": \"array\", \"items\": {\"enum\": [\"ED\", \"SA\", \"CA\", \"ICA\", "
+            "\"OPT\"]}, \"minItems\": 1, \"uniqueItems\": true, \"default\": [\"ED\", \"SA\", "
+            "\"CA\", \"ICA\", \"OPT\"]}",
             "torque distribution strategies to compare; default all five"),
-    {.name = "options", .type = API_F_OBJ, .off = offsetof(api_spec, options), .sub = &options_desc,
+    {.name = "options",
+     .type = API_F_OBJ,
+     .off = offsetof(api_spec, options),
+     .sub = &options_desc,
      .desc = "simulation and report options; omitted: every default"},
 };
-static const api_odesc spec_desc = {.name = "spec", .fields = spec_fields,
+static const api_odesc spec_desc = {.name = "spec",
+                                    .fields = spec_fields,
                                     .n_fields = ARRAY_LEN(spec_fields),
                                     .desc = "an evtorque vehicle spec (DESIGN.md \"The spec\"); "
                                             "any object may be {\"preset\": NAME, ...overrides}"};
@@ -809,10 +981,14 @@ static cJSON *preset_part(const api_preset *p, const char *kind)
         api_preset_kind from;
         const char *member; /* NULL: the whole preset */
     } parts[] = {
-        {"spec", API_KIND_VEHICLE, NULL},          {"vehicle", API_KIND_VEHICLE, "vehicle"},
-        {"battery", API_KIND_VEHICLE, "battery"},  {"battery", API_KIND_BATTERY, NULL},
-        {"drivetrain", API_KIND_DRIVETRAIN, NULL}, {"motor", API_KIND_DRIVETRAIN, "motor"},
-        {"gearbox", API_KIND_DRIVETRAIN, "gearbox"}, {"inverter", API_KIND_DRIVETRAIN, "inverter"},
+        {"spec", API_KIND_VEHICLE, NULL},
+        {"vehicle", API_KIND_VEHICLE, "vehicle"},
+        {"battery", API_KIND_VEHICLE, "battery"},
+        {"battery", API_KIND_BATTERY, NULL},
+        {"drivetrain", API_KIND_DRIVETRAIN, NULL},
+        {"motor", API_KIND_DRIVETRAIN, "motor"},
+        {"gearbox", API_KIND_DRIVETRAIN, "gearbox"},
+        {"inverter", API_KIND_DRIVETRAIN, "inverter"},
         {"inverter", API_KIND_INVERTER, NULL},
     };
     for (size_t i = 0; i < ARRAY_LEN(parts); i++) {
@@ -840,8 +1016,10 @@ static int unknown_preset(const char *kind, const cJSON *name, const char *path,
         cJSON_Delete(part);
     }
     api_path_join(ppath, sizeof ppath, path, "preset");
-    return api_fail(err, 422, "unknown_preset", ppath, "%s: %s is not a %s preset; expected one "
-                    "of: %s", ppath, api_value_repr(name, v, sizeof v), kind, list);
+    return api_fail(err, 422, "unknown_preset", ppath,
+                    "%s: %s is not a %s preset; expected one "
+                    "of: %s",
+                    ppath, api_value_repr(name, v, sizeof v), kind, list);
 }
 
 /* Replace {"preset": NAME, ...overrides} in place by the preset merged with the overrides,
@@ -858,8 +1036,8 @@ static int expand_here(cJSON *obj, const char *kind, const char *path, api_error
             return unknown_preset(kind, name, path, err);
         if (depth >= PRESET_DEPTH_MAX) {
             cJSON_Delete(base);
-            return api_fail(err, 422, "preset_loop", path, "%s: presets nest deeper than %d",
-                            path, PRESET_DEPTH_MAX);
+            return api_fail(err, 422, "preset_loop", path, "%s: presets nest deeper than %d", path,
+                            PRESET_DEPTH_MAX);
         }
         cJSON_DeleteItemFromObjectCaseSensitive(obj, "preset");
         if (merge_into(base, obj)) {
@@ -884,10 +1062,14 @@ static int expand(cJSON *obj, const char *kind, const char *path, api_error *err
     static const struct {
         const char *parent, *member, *kind;
     } nested[] = {
-        {"spec", "vehicle", "vehicle"},     {"spec", "front", "axle"},
-        {"spec", "rear", "axle"},           {"spec", "battery", "battery"},
-        {"axle", "drivetrain", "drivetrain"}, {"drivetrain", "motor", "motor"},
-        {"drivetrain", "inverter", "inverter"}, {"drivetrain", "gearbox", "gearbox"},
+        {"spec", "vehicle", "vehicle"},
+        {"spec", "front", "axle"},
+        {"spec", "rear", "axle"},
+        {"spec", "battery", "battery"},
+        {"axle", "drivetrain", "drivetrain"},
+        {"drivetrain", "motor", "motor"},
+        {"drivetrain", "inverter", "inverter"},
+        {"drivetrain", "gearbox", "gearbox"},
     };
     if (strcmp(kind, "axle") != 0 && expand_here(obj, kind, path, err))
         return -1;
@@ -903,8 +1085,8 @@ static int expand(cJSON *obj, const char *kind, const char *path, api_error *err
             continue;
         cJSON *m = cJSON_GetObjectItemCaseSensitive(obj, nested[i].member);
         char mpath[256];
-        if (m && expand(m, nested[i].kind, api_path_join(mpath, sizeof mpath, path,
-                                                          nested[i].member), err))
+        if (m && expand(m, nested[i].kind,
+                        api_path_join(mpath, sizeof mpath, path, nested[i].member), err))
             return -1;
     }
     return 0;
@@ -969,10 +1151,9 @@ static int reject_duplicates(const cJSON *node, const char *path, api_error *err
         if (keyed)
             for (const cJSON *d = c->next; d; d = d->next)
                 if (strcmp(c->string, d->string) == 0)
-                    return api_fail(err, 422, "duplicate_key",
-                                    api_path_join(p, sizeof p, path, c->string),
-                                    "key \"%s\" appears twice in %s", c->string,
-                                    path[0] ? path : "the spec");
+                    return api_fail(
+                        err, 422, "duplicate_key", api_path_join(p, sizeof p, path, c->string),
+                        "key \"%s\" appears twice in %s", c->string, path[0] ? path : "the spec");
         if ((cJSON_IsObject(c) || cJSON_IsArray(c)) && c->child) {
             if (keyed)
                 api_path_join(p, sizeof p, path, c->string);
@@ -1055,7 +1236,8 @@ static double drivetrain_inertia(const api_axle *a)
 {
     const api_drivetrain *d = &a->drivetrain;
     const double i = d->gearbox.ratio;
-    return api_axle_drivetrains(a) * (d->motor.rotor_inertia_kgm2 + d->gearbox.inertia_kgm2) * i * i;
+    return api_axle_drivetrains(a) * (d->motor.rotor_inertia_kgm2 + d->gearbox.inertia_kgm2) * i *
+           i;
 }
 
 void api_spec_vehicle_params(const api_spec *s, veh_params *out)
@@ -1071,8 +1253,11 @@ void api_spec_cycle_trace(const api_spec *s, cyc_trace *out)
         *out = *s->cycle.builtin;
         return;
     }
-    *out = (cyc_trace){.name = s->cycle.name, .title = "", .n = s->cycle.n,
-                       .time_s = s->cycle.time_s, .speed_m_s = s->cycle.speed_m_s,
+    *out = (cyc_trace){.name = s->cycle.name,
+                       .title = "",
+                       .n = s->cycle.n,
+                       .time_s = s->cycle.time_s,
+                       .speed_m_s = s->cycle.speed_m_s,
                        .grade_rad = s->cycle.grade_rad};
 }
 

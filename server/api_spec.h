@@ -8,18 +8,17 @@
 #ifndef API_SPEC_H
 #define API_SPEC_H
 
-#include <stdbool.h>
-#include <stddef.h>
-
-#include <cjson/cJSON.h>
-
 #include "api_error.h"
 #include "cyc.h"
 #include "veh.h"
 
-#define API_POLY_TERMS_MAX 32  /* terms of a polynomial loss model */
-#define API_TABLE_AXIS_MAX 256 /* points per axis of a loss or efficiency table */
-#define API_SOC_TABLE_MAX  64  /* points of an OCV(SOC) or R0(SOC) table */
+#include <cjson/cJSON.h>
+#include <stdbool.h>
+#include <stddef.h>
+
+#define API_POLY_TERMS_MAX   32  /* terms of a polynomial loss model */
+#define API_TABLE_AXIS_MAX   256 /* points per axis of a loss or efficiency table */
+#define API_SOC_TABLE_MAX    64  /* points of an OCV(SOC) or R0(SOC) table */
 #define API_GRADE_SPEEDS_MAX 16
 
 typedef enum api_layout { API_LAYOUT_INDEPENDENT, API_LAYOUT_AXLE, API_LAYOUT_NONE } api_layout;
@@ -30,10 +29,15 @@ typedef enum api_loss_model {
     API_LOSS_TABLE,
     API_LOSS_EFFICIENCY_TABLE
 } api_loss_model;
-typedef enum api_inv_model { API_INV_IGBT, API_INV_SIC, API_INV_CONSTANT, API_INV_IDEAL } api_inv_model;
+typedef enum api_inv_model {
+    API_INV_IGBT,
+    API_INV_SIC,
+    API_INV_CONSTANT,
+    API_INV_IDEAL
+} api_inv_model;
 
 typedef struct api_poly_term {
-    int i, j;  /* powers of speed (rad/s) and |torque| (N·m); idle terms use i only */
+    int i, j; /* powers of speed (rad/s) and |torque| (N·m); idle terms use i only */
     double k;
 } api_poly_term;
 
@@ -53,8 +57,8 @@ typedef struct api_losses {
     /* table / efficiency_table: values row-major [speed][torque] */
     api_axis speed_rpm, torque_nm;
     const cJSON *values_json, *idle_json; /* borrowed while decoding only */
-    double *values;      /* loss_w or efficiency; owned (api_spec_free) */
-    bool has_idle;       /* idle_loss_w given */
+    double *values;                       /* loss_w or efficiency; owned (api_spec_free) */
+    bool has_idle;                        /* idle_loss_w given */
     double idle_loss_w[API_TABLE_AXIS_MAX];
 } api_losses;
 
@@ -79,7 +83,7 @@ typedef struct api_gearbox {
     double ratio, mesh_efficiency;
     double spin_loss_nm[2]; /* c0 + c1 w_in, N·m and N·m/(rad/s) */
     bool decoupler;
-    double inertia_kgm2;    /* at the gearbox input */
+    double inertia_kgm2; /* at the gearbox input */
 } api_gearbox;
 
 typedef struct api_drivetrain {
@@ -99,8 +103,7 @@ typedef struct api_road_load {
 } api_road_load;
 
 typedef struct api_vehicle {
-    double mass_kg, payload_kg, wheel_radius_m, wheelbase_m, cg_to_front_m, cg_height_m,
-        track_m;
+    double mass_kg, payload_kg, wheel_radius_m, wheelbase_m, cg_to_front_m, cg_height_m, track_m;
     double drag_coefficient, frontal_area_m2, rolling_resistance; /* NaN with road_load */
     double rolling_resistance_speed_s2_m2;
     bool has_road_load;
@@ -127,9 +130,9 @@ typedef struct api_battery {
 } api_battery;
 
 typedef struct api_cycle {
-    char name[64];       /* built-in name or "user" */
+    char name[64]; /* built-in name or "user" */
     const cyc_trace *builtin;
-    size_t n;            /* user traces: owned arrays below (SI) */
+    size_t n; /* user traces: owned arrays below (SI) */
     double *time_s, *speed_m_s, *grade_rad;
 } api_cycle;
 

@@ -2,16 +2,16 @@
  * cli_cmds.c - the evtorque commands: read the input, call the JSON layer, print.
  * Thread-safety: process entry points, single-threaded.
  */
-#include <errno.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-
 #include "api_cycles.h"
 #include "api_error.h"
 #include "api_perf.h"
 #include "api_spec.h"
 #include "cli.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 
 #define CLI_INPUT_MAX (256u << 20) /* largest spec or cycle file read, bytes */
 
@@ -179,8 +179,12 @@ static int cycle_file(const char *path, bool csv)
     cJSON_Delete(doc);
     cJSON_Delete(norm);
     if (rc == 0) {
-        const cyc_trace t = {.name = cyc.name, .title = "", .n = cyc.n, .time_s = cyc.time_s,
-                             .speed_m_s = cyc.speed_m_s, .grade_rad = cyc.grade_rad};
+        const cyc_trace t = {.name = cyc.name,
+                             .title = "",
+                             .n = cyc.n,
+                             .time_s = cyc.time_s,
+                             .speed_m_s = cyc.speed_m_s,
+                             .grade_rad = cyc.grade_rad};
         const cyc_trace *tp = cyc.builtin ? cyc.builtin : &t;
         rc = csv ? print_cycle_csv(tp) : print_json(api_cycle_json(tp, true));
     } else {

@@ -1,11 +1,11 @@
 /*
  * cli_main.c - evtorque: the batch command line over the shared JSON layer.
  */
-#include <stdio.h>
-#include <string.h>
-
 #include "cli.h"
 #include "version.h"
+
+#include <stdio.h>
+#include <string.h>
 
 static const struct {
     const char *name;
@@ -20,8 +20,9 @@ static const struct {
 
 static int usage(FILE *f, int rc)
 {
-    fprintf(f, "evtorque %s - energy, losses and torque split of electric vehicles\n\n"
-               "usage: evtorque COMMAND [ARGS]   (evtorque COMMAND --help for details)\n\n",
+    fprintf(f,
+            "evtorque %s - energy, losses and torque split of electric vehicles\n\n"
+            "usage: evtorque COMMAND [ARGS]   (evtorque COMMAND --help for details)\n\n",
             EVTORQUE_VERSION);
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
         fprintf(f, "  evtorque %s\n", commands[i].usage);

@@ -3,19 +3,19 @@
  * JSON Pointer its error must name; presets, overrides and defaults; the normalised echo
  * decodes back to itself; conversion to the core's SI parameters against hand values.
  */
-#include <stdlib.h>
-
 #include "api_spec.h"
 #include "check.h"
 
-#define Q "{\"preset\": \"quad-suv\", "
+#include <stdlib.h>
+
+#define Q  "{\"preset\": \"quad-suv\", "
 #define FD "\"front\": {\"drivetrain\": "
-#define POLY_DT(losses)                                                                    \
-    "{\"name\": \"t\", \"vehicle\": {\"mass_kg\": 2000, \"wheel_radius_m\": 0.3, "          \
-    "\"wheelbase_m\": 2.7, \"cg_to_front_m\": 1.3, \"cg_height_m\": 0.5, "                  \
-    "\"drag_coefficient\": 0.3, \"frontal_area_m2\": 2.2, \"rolling_resistance\": 0.01}, "  \
-    "\"front\": {\"layout\": \"independent\", \"drivetrain\": {\"motor\": {\"peak_torque_nm\": " \
-    "200, \"peak_power_w\": 80000, \"max_speed_rpm\": 16000, \"losses\": " losses "}, "     \
+#define POLY_DT(losses)                                                                            \
+    "{\"name\": \"t\", \"vehicle\": {\"mass_kg\": 2000, \"wheel_radius_m\": 0.3, "                 \
+    "\"wheelbase_m\": 2.7, \"cg_to_front_m\": 1.3, \"cg_height_m\": 0.5, "                         \
+    "\"drag_coefficient\": 0.3, \"frontal_area_m2\": 2.2, \"rolling_resistance\": 0.01}, "         \
+    "\"front\": {\"layout\": \"independent\", \"drivetrain\": {\"motor\": {\"peak_torque_nm\": "   \
+    "200, \"peak_power_w\": 80000, \"max_speed_rpm\": 16000, \"losses\": " losses "}, "            \
     "\"gearbox\": {\"ratio\": 10}}}}"
 #define TABLE_AXES "\"speed_rpm\": [0, 5000, 10000], \"torque_nm\": [-100, 0, 100], "
 
@@ -63,12 +63,15 @@ static const bad_case bad[] = {
     {POLY_DT("{\"model\": \"polynomial\"}"), "/front/drivetrain/motor/losses/terms", 422},
     {POLY_DT("{\"model\": \"polynomial\", \"terms\": [[0, 0, 1]], \"idle_terms\": [[0, 0, 1]]}"),
      "/front/drivetrain/motor/losses/idle_terms/0", 422},
-    {POLY_DT("{\"model\": \"table\", \"speed_rpm\": [0, 5000, 5000], \"torque_nm\": [-100, 0, 100], "
-             "\"loss_w\": [[1, 1, 1], [1, 1, 1], [1, 1, 1]]}"),
+    {POLY_DT(
+         "{\"model\": \"table\", \"speed_rpm\": [0, 5000, 5000], \"torque_nm\": [-100, 0, 100], "
+         "\"loss_w\": [[1, 1, 1], [1, 1, 1], [1, 1, 1]]}"),
      "/front/drivetrain/motor/losses/speed_rpm/2", 422},
-    {POLY_DT("{\"model\": \"table\", " TABLE_AXES "\"loss_w\": [[1, 1, 1], [1, null, 1], [1, 1, 1]]}"),
+    {POLY_DT("{\"model\": \"table\", " TABLE_AXES
+             "\"loss_w\": [[1, 1, 1], [1, null, 1], [1, 1, 1]]}"),
      "/front/drivetrain/motor/losses/loss_w/1/1", 422},
-    {POLY_DT("{\"model\": \"table\", " TABLE_AXES "\"loss_w\": [[1, 1, 1], [1, -1, 1], [1, 1, 1]]}"),
+    {POLY_DT("{\"model\": \"table\", " TABLE_AXES
+             "\"loss_w\": [[1, 1, 1], [1, -1, 1], [1, 1, 1]]}"),
      "/front/drivetrain/motor/losses/loss_w/1/1", 422},
     {POLY_DT("{\"model\": \"table\", " TABLE_AXES "\"loss_w\": [[1, 1, 1], [1, 1, 1]]}"),
      "/front/drivetrain/motor/losses/loss_w", 422},
@@ -89,7 +92,8 @@ static const bad_case bad[] = {
      "/front/drivetrain/inverter/efficiency", 422},
     {Q FD "{\"inverter\": {\"model\": \"igbt\", \"efficiency\": 0.97}}}}",
      "/front/drivetrain/inverter/efficiency", 422},
-    {Q "\"rear\": {\"drivetrain\": {\"gearbox\": {\"ratio\": 0}}}}", "/rear/drivetrain/gearbox/ratio", 422},
+    {Q "\"rear\": {\"drivetrain\": {\"gearbox\": {\"ratio\": 0}}}}",
+     "/rear/drivetrain/gearbox/ratio", 422},
     {Q "\"rear\": {\"drivetrain\": {\"gearbox\": {\"spin_loss_nm\": [0.1]}}}}",
      "/rear/drivetrain/gearbox/spin_loss_nm", 422},
     {Q "\"rear\": {\"drivetrain\": {\"gearbox\": {\"mesh_efficiency\": 1.1}}}}",
@@ -109,7 +113,8 @@ static const bad_case bad[] = {
     {Q "\"cycle\": {\"time_s\": [0, 1, 2], \"speed_kmh\": [0, 1]}}", "/cycle/speed_kmh", 422},
     {Q "\"cycle\": {\"time_s\": [0, 1, 2], \"speed_kmh\": [0, -1, 0]}}", "/cycle/speed_kmh/1", 422},
     {Q "\"cycle\": {\"time_s\": [0, 1, 1], \"speed_kmh\": [0, 1, 0]}}", "/cycle/time_s/2", 422},
-    {Q "\"cycle\": {\"time_s\": [0, 1], \"speed_kmh\": [0, 0], \"grade\": [0, 0]}}", "/cycle/grade", 422},
+    {Q "\"cycle\": {\"time_s\": [0, 1], \"speed_kmh\": [0, 0], \"grade\": [0, 0]}}", "/cycle/grade",
+     422},
     {Q "\"cycle\": {\"csv\": \"time_s,speed_kmh\\n0,0\\n1,abc\\n\"}}", "/cycle/csv", 422},
     {Q "\"cycle\": {\"csv\": \"t,v\\n0,0\\n\"}}", "/cycle/csv", 422},
     {Q "\"strategies\": [\"ED\", \"XX\"]}", "/strategies/1", 422},
@@ -184,9 +189,13 @@ static void a_preset_gives_a_complete_spec_with_every_default_echoed(void)
     CHECK(cJSON_GetNumberValue(at(n, "options", "dt_s", NULL)) == 1.0);
     const cJSON *motor = at(at(n, "front", "drivetrain", "motor"), NULL, NULL, NULL);
     (void)motor;
-    CHECK(cJSON_GetNumberValue(at(at(n, "front", "drivetrain", NULL), "motor", "peak_torque_nm", NULL)) == 200);
-    CHECK(strcmp(cJSON_GetStringValue(at(at(n, "front", "drivetrain", NULL), "inverter", "model", NULL)), "igbt") == 0);
-    CHECK(cJSON_GetNumberValue(at(at(n, "front", "drivetrain", NULL), "inverter", "standby_w", NULL)) == 30);
+    CHECK(cJSON_GetNumberValue(
+              at(at(n, "front", "drivetrain", NULL), "motor", "peak_torque_nm", NULL)) == 200);
+    CHECK(strcmp(cJSON_GetStringValue(
+                     at(at(n, "front", "drivetrain", NULL), "inverter", "model", NULL)),
+                 "igbt") == 0);
+    CHECK(cJSON_GetNumberValue(
+              at(at(n, "front", "drivetrain", NULL), "inverter", "standby_w", NULL)) == 30);
     CHECK(s.front.drivetrain.motor.technology == API_TECH_PMSM);
     CHECK(s.cycle.builtin != NULL && s.strategies.n == 5 && s.strategies.v[4] == API_OPT);
     CHECK(cJSON_GetObjectItemCaseSensitive(n, "preset") == NULL);
@@ -197,7 +206,8 @@ static void overrides_merge_object_by_object(void)
 {
     api_spec s;
     CHECK(parse(Q "\"vehicle\": {\"mass_kg\": 2500}, \"front\": {\"drivetrain\": {\"preset\": "
-                  "\"srm-80kw\", \"gearbox\": {\"ratio\": 9}}}}", &s) == 0);
+                  "\"srm-80kw\", \"gearbox\": {\"ratio\": 9}}}}",
+                &s) == 0);
     CHECK(s.vehicle.mass_kg == 2500);
     CHECK(s.vehicle.cg_height_m == 0.60); /* kept from the preset */
     CHECK(s.front.drivetrain.motor.technology == API_TECH_SRM);
@@ -225,13 +235,15 @@ static void omitted_rear_is_the_same_as_front(void)
 {
     api_spec s;
     CHECK(parse(POLY_DT("{\"model\": \"polynomial\", \"terms\": [[0, 0, 150], [1, 1, 0.001]], "
-                        "\"idle_terms\": [[1, 0.5]]}"), &s) == 0);
+                        "\"idle_terms\": [[1, 0.5]]}"),
+                &s) == 0);
     const api_losses *l = &s.rear.drivetrain.motor.losses;
     CHECK(l->model == API_LOSS_POLYNOMIAL && l->terms.n == 2 && l->idle_terms.n == 1);
     CHECK(l->terms.t[1].i == 1 && l->terms.t[1].j == 1 && l->terms.t[1].k == 0.001);
     CHECK(l->idle_terms.t[0].i == 1 && l->idle_terms.t[0].k == 0.5);
     CHECK(s.rear.drivetrain.inverter.model == API_INV_IGBT);
-    CHECK(s.battery.cells_series == 96 && s.battery.ocv_v.n == 7 && s.battery.ocv_v.value[6] == 4.19);
+    CHECK(s.battery.cells_series == 96 && s.battery.ocv_v.n == 7 &&
+          s.battery.ocv_v.value[6] == 4.19);
     api_spec_free(&s);
 }
 
@@ -239,7 +251,8 @@ static void tables_decode_row_by_speed(void)
 {
     api_spec s;
     CHECK(parse(POLY_DT("{\"model\": \"table\", " TABLE_AXES "\"loss_w\": [[1, 2, 3], [4, 5, 6], "
-                        "[7, 8, 9]], \"idle_loss_w\": [0, 10, 20]}"), &s) == 0);
+                        "[7, 8, 9]], \"idle_loss_w\": [0, 10, 20]}"),
+                &s) == 0);
     const api_losses *l = &s.front.drivetrain.motor.losses;
     CHECK(l->speed_rpm.n == 3 && l->torque_nm.n == 3 && l->values[1 * 3 + 2] == 6.0);
     CHECK(l->has_idle && l->idle_loss_w[2] == 20.0);
@@ -270,13 +283,15 @@ static void user_cycles_from_arrays_and_csv_are_converted_to_si(void)
 {
     api_spec s;
     CHECK(parse(Q "\"cycle\": {\"time_s\": [0, 10, 20], \"speed_kmh\": [0, 36, 0], "
-                  "\"grade_pct\": [0, 10, 10]}}", &s) == 0);
+                  "\"grade_pct\": [0, 10, 10]}}",
+                &s) == 0);
     cyc_trace t;
     api_spec_cycle_trace(&s, &t);
     CHECK(t.n == 3 && t.speed_m_s[1] == 10.0);
     CHECK_NEAR_REL(t.grade_rad[1], atan(0.1), 1e-15);
     api_spec_free(&s);
-    CHECK(parse(Q "\"cycle\": {\"csv\": \"speed_kmh,time_s\\r\\n0,0\\r\\n72, 5\\n\\n0,10\\n\"}}", &s) == 0);
+    CHECK(parse(Q "\"cycle\": {\"csv\": \"speed_kmh,time_s\\r\\n0,0\\r\\n72, 5\\n\\n0,10\\n\"}}",
+                &s) == 0);
     api_spec_cycle_trace(&s, &t);
     CHECK(t.n == 3 && t.time_s[1] == 5.0 && t.speed_m_s[1] == 20.0 && t.grade_rad == NULL);
     api_spec_free(&s);

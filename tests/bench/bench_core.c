@@ -2,12 +2,12 @@
  * bench_core.c - `make bench`: ns per road-load evaluation and us per 0-100 km/h computation
  * on the quad-suv preset. Prints figures; asserts nothing.
  */
+#include "api_spec.h"
+#include "veh.h"
+
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
-
-#include "api_spec.h"
-#include "veh.h"
 
 static double now_s(void)
 {

@@ -38,8 +38,8 @@ static void every_built_in_cycle_matches_its_official_figures(void)
         cyc_stats s;
         CHECK(cyc_trace_validate(c, NULL) == EV_OK);
         cyc_stats_eval(c, &s);
-        printf("  %-22s %6.0f s %8.4f km %6.2f km/h max %6.2f km/h mean\n", c->name,
-               s.duration_s, s.distance_m / 1000, s.max_speed_m_s * 3.6, s.mean_speed_m_s * 3.6);
+        printf("  %-22s %6.0f s %8.4f km %6.2f km/h max %6.2f km/h mean\n", c->name, s.duration_s,
+               s.distance_m / 1000, s.max_speed_m_s * 3.6, s.mean_speed_m_s * 3.6);
         CHECK_NEAR_REL(s.duration_s, table[i].duration_s, 0.005);
         CHECK_NEAR_REL(s.distance_m / 1000.0, table[i].distance_km, 0.005);
         if (table[i].max_kmh > 0)

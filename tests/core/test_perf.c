@@ -10,11 +10,20 @@ static const double G = 9.80665;
 
 static veh_params suv(void)
 {
-    return (veh_params){.mass_kg = 2250, .wheel_radius_m = 0.36, .wheelbase_m = 2.66,
-                        .cg_to_front_m = 1.30, .cg_height_m = 0.60, .track_m = 1.62,
-                        .road_model = VEH_ROAD_COEFFICIENTS, .drag_coefficient = 0.35,
-                        .frontal_area_m2 = 2.55, .rolling_f0 = 0.010, .air_density_kg_m3 = 1.2,
-                        .inertia_front_kg_m2 = 2.2, .inertia_rear_kg_m2 = 7.06, .adhesion = 0.9};
+    return (veh_params){.mass_kg = 2250,
+                        .wheel_radius_m = 0.36,
+                        .wheelbase_m = 2.66,
+                        .cg_to_front_m = 1.30,
+                        .cg_height_m = 0.60,
+                        .track_m = 1.62,
+                        .road_model = VEH_ROAD_COEFFICIENTS,
+                        .drag_coefficient = 0.35,
+                        .frontal_area_m2 = 2.55,
+                        .rolling_f0 = 0.010,
+                        .air_density_kg_m3 = 1.2,
+                        .inertia_front_kg_m2 = 2.2,
+                        .inertia_rear_kg_m2 = 7.06,
+                        .adhesion = 0.9};
 }
 
 /* Rear-wheel drive: two 300 N m / 100 kW motors, ratio 9: adhesion-limited off the line. */
@@ -69,7 +78,8 @@ static void integrate(const veh_params *p, double v0, double v1, double *t_out, 
         const double k1 = rwd_accel(p, v), k2 = rwd_accel(p, v + 0.5 * dt * k1);
         const double k3 = rwd_accel(p, v + 0.5 * dt * k2), k4 = rwd_accel(p, v + dt * k3);
         const double dv = dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
-        const double dx = dt / 6.0 * (v + 2 * (v + 0.5 * dt * k1) + 2 * (v + 0.5 * dt * k2) + v + dt * k3);
+        const double dx =
+            dt / 6.0 * (v + 2 * (v + 0.5 * dt * k1) + 2 * (v + 0.5 * dt * k2) + v + dt * k3);
         if (v + dv >= v1) {
             const double u = (v1 - v) / dv;
             t += u * dt;

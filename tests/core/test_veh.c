@@ -7,11 +7,20 @@
 
 static veh_params suv(void)
 {
-    return (veh_params){.mass_kg = 2250, .wheel_radius_m = 0.36, .wheelbase_m = 2.66,
-                        .cg_to_front_m = 1.30, .cg_height_m = 0.60, .track_m = 1.62,
-                        .road_model = VEH_ROAD_COEFFICIENTS, .drag_coefficient = 0.35,
-                        .frontal_area_m2 = 2.55, .rolling_f0 = 0.010, .air_density_kg_m3 = 1.2,
-                        .inertia_front_kg_m2 = 2.2, .inertia_rear_kg_m2 = 2.2, .adhesion = 0.9};
+    return (veh_params){.mass_kg = 2250,
+                        .wheel_radius_m = 0.36,
+                        .wheelbase_m = 2.66,
+                        .cg_to_front_m = 1.30,
+                        .cg_height_m = 0.60,
+                        .track_m = 1.62,
+                        .road_model = VEH_ROAD_COEFFICIENTS,
+                        .drag_coefficient = 0.35,
+                        .frontal_area_m2 = 2.55,
+                        .rolling_f0 = 0.010,
+                        .air_density_kg_m3 = 1.2,
+                        .inertia_front_kg_m2 = 2.2,
+                        .inertia_rear_kg_m2 = 2.2,
+                        .adhesion = 0.9};
 }
 
 static void rolling_resistance_is_f_m_g_and_zero_at_standstill(void)
