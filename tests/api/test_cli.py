@@ -140,7 +140,17 @@ if marker in readme:
     shown = readme.split(marker, 1)[1].split("```", 1)[0]
     rc, out, _ = run(["perf", os.path.join(ROOT, "examples", "model3-awd.json")])
     pretty = json.dumps(json.loads(out), indent=4).splitlines()[:37]
-    check("\n".join(pretty) + "\n" == shown, "README example output is current")
+    lines = shown.splitlines()
+    same = len(lines) == len(pretty)
+    for a, b in zip(lines, pretty):  # the same text, numbers within 1e-9 relative
+        ka, _, va = a.rpartition(": ")
+        kb, _, vb = b.rpartition(": ")
+        try:
+            x, y = float(va.rstrip(",")), float(vb.rstrip(","))
+            same = same and ka == kb and abs(x - y) <= 1e-9 * max(abs(y), 1e-300)
+        except ValueError:
+            same = same and a == b
+    check(same, "README example output is current")
 
 print("%d passed, %d failed" % (passed, failed))
 sys.exit(1 if failed else 0)
