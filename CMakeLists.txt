@@ -51,7 +51,8 @@ add_custom_command(
   DEPENDS gen_cycles ${cycle_csvs}
   COMMENT "Generating the built-in cycle tables" VERBATIM)
 
-add_library(evcore STATIC core/ev.c core/veh.c core/veh_perf.c core/cyc.c
+add_library(evcore STATIC core/ev.c core/veh.c core/veh_perf.c core/cyc.c core/gbx.c core/inv.c
+  core/bat.c core/mot.c
   ${CMAKE_CURRENT_BINARY_DIR}/cyc_data.c)
 target_include_directories(evcore PUBLIC core)
 target_link_libraries(evcore PUBLIC m PRIVATE ev_flags)

@@ -1,0 +1,120 @@
+/*
+ * mot.h - traction motor (MODEL.md 2.1): torque envelope from ratings, and loss models in all
+ * four quadrants with an active and an idle loss:
+ *   polynomial  P = sum k w^i |T|^j (idle: sum k w^i, default the active loss at T = 0)
+ *   table       measured loss over speed x torque, bilinear (efficiency maps are converted)
+ *   physical    PMSM dq model (MTPA, field weakening under voltage and current limits),
+ *               induction machine with loss-minimising flux, switched reluctance from scaled
+ *               reference coefficients; parameters derived from ratings and DC voltage.
+ * Each evaluation also gives what the inverter needs: peak phase current, modulation index and
+ * power factor (from the dq solution for PMSM/IM; estimated from torque and speed otherwise).
+ * Speeds are motor-shaft rad/s >= 0, torques N·m at the shaft (negative: generating).
+ * Thread-safety: pure; a mot_model is immutable after mot_model_create() and may be shared.
+ */
+#ifndef MOT_H
+#define MOT_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "ev.h"
+
+typedef enum mot_tech { MOT_PMSM, MOT_IM, MOT_SRM } mot_tech;
+typedef enum mot_loss_kind { MOT_LOSS_PHYSICAL, MOT_LOSS_POLYNOMIAL, MOT_LOSS_TABLE } mot_loss_kind;
+
+#define MOT_POLY_MAX 32
+
+typedef struct mot_ratings {
+    double peak_torque_nm, peak_power_w, max_speed_rad_s;
+    double continuous_torque_nm, continuous_power_w;
+    double generating_scale; /* generating envelope = scale * motoring envelope */
+} mot_ratings;
+
+typedef struct mot_poly {
+    size_t n, n_idle;               /* n_idle 0: idle loss = active loss at T = 0 */
+    int i[MOT_POLY_MAX], j[MOT_POLY_MAX];
+    double k[MOT_POLY_MAX];
+    int idle_i[MOT_POLY_MAX];
+    double idle_k[MOT_POLY_MAX];
+} mot_poly;
+
+/* A loss table over speed x torque (row-major [speed][torque]) and idle loss per speed. */
+typedef struct mot_table_spec {
+    size_t n_speed, n_torque;
+    const double *speed_rad_s;  /* strictly increasing, >= 0 */
+    const double *torque_nm;    /* strictly increasing */
+    const double *values;       /* loss W, or efficiency in (0, 1] when is_efficiency */
+    bool is_efficiency;
+    const double *idle_loss_w;  /* per speed, or NULL: the loss at T = 0 */
+} mot_table_spec;
+
+/* What the motor model is built from. */
+typedef struct mot_spec {
+    mot_tech tech;
+    mot_ratings ratings;
+    mot_loss_kind kind;
+    mot_poly poly;              /* MOT_LOSS_POLYNOMIAL */
+    mot_table_spec table;       /* MOT_LOSS_TABLE (copied by mot_model_create) */
+    double dc_voltage_v;        /* DC link, for the voltage limit and the inverter */
+} mot_spec;
+
+/* Derived physical parameters (SI), reported for transparency. */
+typedef struct mot_physical {
+    int pole_pairs;
+    double r_s_ohm;            /* stator resistance per phase */
+    double psi_m_wb;           /* PMSM magnet flux linkage (peak) */
+    double l_d_h, l_q_h;       /* PMSM dq inductances */
+    double l_m_h, l_s_h, l_r_h, r_r_ohm; /* IM */
+    double i_d_rated_a;        /* IM rated magnetising current */
+    double i_max_a;            /* peak phase current limit */
+    double v_max_v;            /* peak phase voltage limit */
+    double k_h, k_e;           /* iron: P = k_h f psi^2 + k_e f^2 psi^2 (PMSM, IM) */
+    double c1_nm_s_rad, c3_nm_s3_rad3; /* mechanical loss torque c1 w + c3 w^3 */
+    double srm_cu_w, srm_fe_w; /* SRM reference copper and iron loss at rated point */
+    double base_speed_rad_s;
+} mot_physical;
+
+/* One evaluated operating point. */
+typedef struct mot_point {
+    double loss_w;             /* total motor loss, >= 0 */
+    double copper_w, iron_w, mech_w;
+    double current_peak_a;     /* for the inverter */
+    double modulation_index;   /* peak phase voltage / (V_dc / 2) */
+    double power_factor;       /* negative when generating */
+    bool inverter_active;      /* false: gates off (idle with no current) */
+    bool feasible;             /* within the voltage and current limits */
+} mot_point;
+
+typedef struct mot_model mot_model;
+
+/* Build a motor model; physical models derive their parameters and are tabulated on a fine
+ * grid (mot_model_physical_direct() evaluates them without the table). Ownership: returns a
+ * malloc'd model, free with mot_model_free(); NULL with err set on invalid input. */
+mot_model *mot_model_create(const mot_spec *spec, ev_err *err);
+/* Accepts NULL. */
+void mot_model_free(mot_model *m);
+
+/* Largest motoring torque at speed (>= 0), N·m: T_peak to base speed, P_peak / w above,
+ * zero from w_max on; generating: the same times generating_scale (returned positive). */
+double mot_torque_max_nm(const mot_model *m, double speed_rad_s);
+double mot_torque_min_nm(const mot_model *m, double speed_rad_s);
+
+/* Active operating point at (speed, torque). EV_ERANGE if the speed is outside
+ * [0, w_max] or the torque outside the envelope (then nothing is written). */
+ev_status mot_eval(const mot_model *m, double speed_rad_s, double torque_nm, mot_point *out,
+                   ev_err *err);
+
+/* Idle (no torque demanded) at speed: PMSM magnet iron loss with gates off, or field-weakening
+ * current with the inverter active above the back-EMF speed; IM de-fluxed and SRM unexcited:
+ * mechanical loss only. Polynomial: idle_terms; table: idle_loss_w. */
+ev_status mot_eval_idle(const mot_model *m, double speed_rad_s, mot_point *out, ev_err *err);
+
+/* The direct physical solution (no table), for tests and for tabulation. */
+ev_status mot_model_physical_direct(const mot_model *m, double speed_rad_s, double torque_nm,
+                                    mot_point *out);
+
+/* Derived parameters of a physical model (zeroed for others). */
+const mot_physical *mot_model_physical(const mot_model *m);
+const mot_spec *mot_model_spec(const mot_model *m);
+
+#endif
