@@ -644,9 +644,6 @@ static ev_status check_spec(const mot_spec *s, ev_err *err)
           isfinite(r->peak_torque_nm + r->peak_power_w + r->max_speed_rad_s)))
         return ev_err_set(err, EV_EINVAL, "peak_torque_nm", "ratings %g N m, %g W, %g rad/s "
                           "must be positive", r->peak_torque_nm, r->peak_power_w, r->max_speed_rad_s);
-    if (!(r->peak_power_w / r->peak_torque_nm < r->max_speed_rad_s))
-        return ev_err_set(err, EV_EINVAL, "peak_power_w", "base speed %g rad/s is above the "
-                          "maximum %g rad/s", r->peak_power_w / r->peak_torque_nm, r->max_speed_rad_s);
     if (!(r->generating_scale > 0.0 && r->generating_scale <= 2.0))
         return ev_err_set(err, EV_EINVAL, "generating_scale", "generating_scale %g outside "
                           "(0, 2]", r->generating_scale);
@@ -671,7 +668,8 @@ mot_model *mot_model_create(const mot_spec *spec, ev_err *err)
     }
     m->spec = *spec;
     const mot_ratings *r = &spec->ratings;
-    m->base_speed_rad_s = r->peak_power_w / r->peak_torque_nm;
+    /* Base speed; a motor whose power limit lies beyond its speed limit is torque-limited. */
+    m->base_speed_rad_s = fmin(r->peak_power_w / r->peak_torque_nm, r->max_speed_rad_s);
     const double v_hat = VOLTAGE_USE * spec->dc_voltage_v / sqrt(3.0);
     m->est_current_max_a = r->peak_power_w / (1.5 * v_hat * EST_PF);
     ev_status st = EV_OK;

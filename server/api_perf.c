@@ -1,72 +1,76 @@
 /*
  * api_perf.c - performance figures of a decoded spec (MODEL.md 1, thesis 3.1.3).
- * The wheel torque envelope of each axle is built from the motor ratings, the gear ratio and
- * the mesh efficiency (veh_simple_drive); the electronic speed limiter, if any, caps it.
+ * The wheel torque envelope of each axle is its drivetrains' (dt_wheel_torque_max_nm: motor
+ * envelope through the gearbox, mesh and spin losses included); the speed limiter caps it.
  * Thread-safety: reentrant.
  */
 #include "api_perf.h"
 
+#include "api_model.h"
 #include "veh.h"
 
 #include <math.h>
 #include <stdio.h>
+#include <string.h>
 
 typedef struct perf_setup {
     veh_params veh;
-    veh_simple_drive drive[2];
+    dt_model *dt[2];      /* front, rear drivetrain models (NULL: none) */
+    int n_dt[2];          /* drivetrains on the axle */
     veh_envelope env;
-    bool limiter; /* the speed limiter, not the motors, sets env.speed_max_m_s */
+    bool limiter;         /* the speed limiter, not the motors, sets env.speed_max_m_s */
 } perf_setup;
 
-static void axle_drive(const api_spec *s, const api_axle *a, veh_simple_drive *d)
+/* Axle envelope: its drivetrains' wheel torque, nothing at or above the speed limit. */
+static double axle_torque(const perf_setup *p, int k, double v)
 {
-    const api_drivetrain *dt = &a->drivetrain;
-    *d = (veh_simple_drive){.n_motors = api_axle_drivetrains(a),
-                            .peak_torque_nm = dt->motor.peak_torque_nm,
-                            .peak_power_w = dt->motor.peak_power_w,
-                            .max_speed_rad_s = ev_rpm_to_rad_s(dt->motor.max_speed_rpm),
-                            .gear_ratio = dt->gearbox.ratio,
-                            .mesh_efficiency = dt->gearbox.mesh_efficiency,
-                            .wheel_radius_m = s->vehicle.wheel_radius_m};
+    return v >= p->env.speed_max_m_s ? 0.0 : p->n_dt[k] * dt_wheel_torque_max_nm(p->dt[k], v);
 }
 
-/* Envelope with the speed limiter: no torque at or above the limit. */
-static double limited_front(const void *ctx, double v)
+static double front_torque(const void *ctx, double v)
 {
-    const perf_setup *p = ctx;
-    return v >= p->env.speed_max_m_s ? 0.0 : veh_simple_drive_torque_nm(&p->drive[0], v);
+    return axle_torque(ctx, 0, v);
 }
 
-static double limited_rear(const void *ctx, double v)
+static double rear_torque(const void *ctx, double v)
 {
-    const perf_setup *p = ctx;
-    return v >= p->env.speed_max_m_s ? 0.0 : veh_simple_drive_torque_nm(&p->drive[1], v);
+    return axle_torque(ctx, 1, v);
+}
+
+static void teardown(perf_setup *p)
+{
+    dt_model_free(p->dt[0]);
+    dt_model_free(p->dt[1]);
 }
 
 static int setup(const api_spec *s, perf_setup *p, api_error *err)
 {
+    memset(p, 0, sizeof *p);
     api_spec_vehicle_params(s, &p->veh);
     const api_axle *axles[2] = {&s->front, &s->rear};
+    static const char *const paths[2] = {"/front", "/rear"};
     double v_max = HUGE_VAL;
     for (int i = 0; i < 2; i++) {
-        if (api_axle_drivetrains(axles[i]) == 0)
+        p->n_dt[i] = api_axle_drivetrains(axles[i]);
+        if (p->n_dt[i] == 0)
             continue;
-        axle_drive(s, axles[i], &p->drive[i]);
-        v_max = fmin(v_max, veh_simple_drive_speed_max_m_s(&p->drive[i]));
+        p->dt[i] = api_dt_create(s, axles[i], paths[i], err);
+        if (!p->dt[i]) {
+            teardown(p);
+            return -1;
+        }
+        v_max = fmin(v_max, dt_speed_max_m_s(p->dt[i]));
     }
     if (!isfinite(v_max))
         return api_fail(err, 422, "no_drivetrain", "/front/layout",
                         "the vehicle has no drivetrain: front and rear layouts are both \"none\"");
-    p->limiter = false;
     const double limit = ev_kmh_to_m_s(s->vehicle.speed_limit_kmh);
     if (isfinite(limit) && limit < v_max) {
         v_max = limit;
         p->limiter = true;
     }
-    p->env = (veh_envelope){.front = api_axle_drivetrains(&s->front) ? limited_front : NULL,
-                            .front_ctx = p,
-                            .rear = api_axle_drivetrains(&s->rear) ? limited_rear : NULL,
-                            .rear_ctx = p,
+    p->env = (veh_envelope){.front = p->dt[0] ? front_torque : NULL, .front_ctx = p,
+                            .rear = p->dt[1] ? rear_torque : NULL, .rear_ctx = p,
                             .speed_max_m_s = v_max};
     return 0;
 }
@@ -122,6 +126,7 @@ cJSON *api_perf_run(const api_spec *s, api_error *err)
             EV_OK ||
         veh_braking_distance(&p.veh, ev_kmh_to_m_s(100.0), &brake, &e) != EV_OK) {
         api_fail_core(err, "", &e);
+        teardown(&p);
         return NULL;
     }
     cJSON *out = cJSON_CreateObject(), *limits = cJSON_CreateObject();
@@ -136,8 +141,10 @@ cJSON *api_perf_run(const api_spec *s, api_error *err)
     if (grade_list(s, &p, out, limits, err)) {
         cJSON_Delete(out);
         cJSON_Delete(limits);
+        teardown(&p);
         return NULL;
     }
+    teardown(&p);
     cJSON_AddNumberToObject(out, "braking_100_0_m", brake);
     cJSON_AddStringToObject(limits, "braking_100_0", "adhesion");
     cJSON_AddItemToObject(out, "limited_by", limits);

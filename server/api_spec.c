@@ -427,14 +427,6 @@ static int check_motor(void *dst, const char *path, cJSON *norm, api_error *err)
 {
     api_motor *m = dst;
     char p[256];
-    const double w_base = m->peak_power_w / m->peak_torque_nm;
-    const double w_max = ev_rpm_to_rad_s(m->max_speed_rpm);
-    if (!(w_base < w_max))
-        return api_fail(err, 422, "inconsistent", api_path_join(p, sizeof p, path, "peak_power_w"),
-                        "%s: peak power %g W over peak torque %g N m gives a base speed of %.0f "
-                        "rpm, above max_speed_rpm %g",
-                        p, m->peak_power_w, m->peak_torque_nm, ev_rad_s_to_rpm(w_base),
-                        m->max_speed_rpm);
     if (isnan(m->continuous_torque_nm)) {
         m->continuous_torque_nm = 0.5 * m->peak_torque_nm;
         replace_number(norm, "continuous_torque_nm", m->continuous_torque_nm);
@@ -719,6 +711,8 @@ static const api_odesc gearbox_desc = {
     .name = "gearbox", .fields = gearbox_fields, .n_fields = ARRAY_LEN(gearbox_fields)};
 
 static const api_fdesc drivetrain_fields[] = {
+    NUM_NULL("dc_voltage_v", api_drivetrain, dc_voltage_v, 24.0, 2000.0,
+             "DC link voltage, V; null: the battery's nominal voltage (cells_series x OCV at SOC 0.5)"),
     {.name = "motor",
      .type = API_F_OBJ,
      .off = offsetof(api_drivetrain, motor),

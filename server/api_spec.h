@@ -87,6 +87,7 @@ typedef struct api_gearbox {
 } api_gearbox;
 
 typedef struct api_drivetrain {
+    double dc_voltage_v; /* NaN: the battery's nominal voltage */
     api_motor motor;
     api_inverter inverter;
     api_gearbox gearbox;

@@ -4,6 +4,7 @@
  */
 #include "api_cycles.h"
 #include "api_error.h"
+#include "api_losses.h"
 #include "api_perf.h"
 #include "api_spec.h"
 #include "cli.h"
@@ -138,6 +139,25 @@ int cli_perf(int argc, char **argv)
     if (load_spec(argc, argv, &spec, &err))
         return print_error(&err);
     cJSON *out = api_perf_run(&spec, &err);
+    api_spec_free(&spec);
+    return out ? print_json(out) : print_error(&err);
+}
+
+int cli_losses(int argc, char **argv)
+{
+    if (wants_help(argc, argv)) {
+        printf("usage: evtorque losses SPEC.json\n\n"
+               "For each distinct drivetrain: loss and efficiency over a vehicle speed x wheel\n"
+               "torque grid (rows by speed, columns by the torque at one wheel), the loss per\n"
+               "component (motor, inverter, gearbox), the idle loss against speed and the\n"
+               "motoring and generating envelopes. Cells outside the envelope are null.\n");
+        return 0;
+    }
+    api_error err = {0};
+    api_spec spec;
+    if (load_spec(argc, argv, &spec, &err))
+        return print_error(&err);
+    cJSON *out = api_losses_run(&spec, &err);
     api_spec_free(&spec);
     return out ? print_json(out) : print_error(&err);
 }

@@ -1,0 +1,159 @@
+/*
+ * dt.c - drivetrain at the wheel: gearbox, motor and inverter chained (MODEL.md 2.4).
+ * Units: SI. Thread-safety: immutable models, pure evaluation.
+ */
+#include "dt.h"
+
+#include <math.h>
+#include <stdlib.h>
+
+struct dt_model {
+    dt_spec spec;
+    mot_model *motor;
+};
+
+dt_model *dt_model_create(const dt_spec *spec, ev_err *err)
+{
+    if (gbx_params_validate(&spec->gearbox, err) != EV_OK ||
+        inv_params_validate(&spec->inverter, err) != EV_OK)
+        return NULL;
+    if (!(spec->wheel_radius_m > 0.0 && isfinite(spec->wheel_radius_m))) {
+        ev_err_set(err, EV_EINVAL, "wheel_radius_m", "wheel_radius_m %g must be > 0",
+                   spec->wheel_radius_m);
+        return NULL;
+    }
+    dt_model *d = calloc(1, sizeof *d);
+    if (!d) {
+        ev_err_set(err, EV_ENOMEM, "drivetrain", "out of memory");
+        return NULL;
+    }
+    d->spec = *spec;
+    d->motor = mot_model_create(&spec->motor, err);
+    if (!d->motor) {
+        free(d);
+        return NULL;
+    }
+    d->spec.motor = *mot_model_spec(d->motor);
+    return d;
+}
+
+void dt_model_free(dt_model *d)
+{
+    if (!d)
+        return;
+    mot_model_free(d->motor);
+    free(d);
+}
+
+const mot_model *dt_model_motor(const dt_model *d)
+{
+    return d->motor;
+}
+
+const dt_spec *dt_model_spec(const dt_model *d)
+{
+    return &d->spec;
+}
+
+double dt_speed_max_m_s(const dt_model *d)
+{
+    return d->spec.motor.ratings.max_speed_rad_s * d->spec.wheel_radius_m / d->spec.gearbox.ratio;
+}
+
+static double motor_speed(const dt_model *d, double speed_m_s)
+{
+    return d->spec.gearbox.ratio * speed_m_s / d->spec.wheel_radius_m;
+}
+
+static double spin_torque(const dt_model *d, double w_in)
+{
+    const gbx_params *g = &d->spec.gearbox;
+    return w_in > 0.0 ? g->spin_c0_nm + g->spin_c1_nm_s_rad * w_in : 0.0;
+}
+
+double dt_wheel_torque_max_nm(const dt_model *d, double speed_m_s)
+{
+    const gbx_params *g = &d->spec.gearbox;
+    const double w = motor_speed(d, speed_m_s);
+    const double t_m = mot_torque_max_nm(d->motor, w);
+    return t_m > 0.0 ? fmax((t_m - spin_torque(d, w)) * g->mesh_efficiency * g->ratio, 0.0) : 0.0;
+}
+
+double dt_wheel_torque_min_nm(const dt_model *d, double speed_m_s)
+{
+    const gbx_params *g = &d->spec.gearbox;
+    const double w = motor_speed(d, speed_m_s);
+    const double t_m = mot_torque_min_nm(d->motor, w);
+    /* generating: T_in = eta T_w / i + T_spin >= -T_gen */
+    return t_m > 0.0 ? (t_m + spin_torque(d, w)) * g->ratio / g->mesh_efficiency : 0.0;
+}
+
+static ev_status inverter_loss(const dt_model *d, const mot_point *mp, double ac_power_w,
+                               double *loss_w, ev_err *err)
+{
+    if (!mp->inverter_active) {
+        *loss_w = 0.0;
+        return EV_OK;
+    }
+    const inv_point pt = {.current_peak_a = mp->current_peak_a,
+                          .modulation_index = fmin(mp->modulation_index, 1.2),
+                          .power_factor = fmax(-1.0, fmin(1.0, mp->power_factor)),
+                          .dc_voltage_v = d->spec.motor.dc_voltage_v,
+                          .ac_power_w = ac_power_w};
+    return inv_loss_eval(&d->spec.inverter, &pt, loss_w, err);
+}
+
+static ev_status eval_idle(const dt_model *d, double speed_m_s, dt_point *out, ev_err *err)
+{
+    const double w_w = speed_m_s / d->spec.wheel_radius_m;
+    dt_point p = {.motor_speed_rad_s = motor_speed(d, speed_m_s)};
+    p.gearbox_w = gbx_spin_loss_w(&d->spec.gearbox, w_w);
+    if (!d->spec.gearbox.decoupler) {
+        ev_status st = mot_eval_idle(d->motor, p.motor_speed_rad_s, &p.motor, err);
+        if (st == EV_OK)
+            st = inverter_loss(d, &p.motor, p.motor.copper_w, &p.inverter_w, err);
+        if (st != EV_OK)
+            return st;
+        p.motor_w = p.motor.loss_w;
+    }
+    p.loss_w = p.motor_w + p.inverter_w + p.gearbox_w;
+    p.power_elec_w = p.loss_w;
+    *out = p;
+    return EV_OK;
+}
+
+ev_status dt_eval(const dt_model *d, double speed_m_s, double wheel_torque_nm, dt_mode mode,
+                  dt_point *out, ev_err *err)
+{
+    if (!(speed_m_s >= 0.0 && speed_m_s <= dt_speed_max_m_s(d) * (1.0 + 1e-12)))
+        return ev_err_set(err, EV_ERANGE, "speed_m_s", "speed %.2f m/s is outside [0, %.2f]",
+                          speed_m_s, dt_speed_max_m_s(d));
+    if (mode == DT_IDLE)
+        return eval_idle(d, speed_m_s, out, err);
+    const double tol = 1e-9 * (1.0 + fabs(wheel_torque_nm));
+    if (wheel_torque_nm > dt_wheel_torque_max_nm(d, speed_m_s) + tol ||
+        -wheel_torque_nm > dt_wheel_torque_min_nm(d, speed_m_s) + tol)
+        return ev_err_set(err, EV_ERANGE, "wheel_torque_nm", "wheel torque %.1f N m at %.2f m/s "
+                          "is outside the drivetrain envelope [-%.1f, %.1f]", wheel_torque_nm,
+                          speed_m_s, dt_wheel_torque_min_nm(d, speed_m_s),
+                          dt_wheel_torque_max_nm(d, speed_m_s));
+    const double w_w = speed_m_s / d->spec.wheel_radius_m;
+    dt_point p = {.motor_speed_rad_s = motor_speed(d, speed_m_s)};
+    gbx_input_torque(&d->spec.gearbox, wheel_torque_nm, w_w, &p.motor_torque_nm, &p.gearbox_w);
+    /* Clamp rounding at the envelope edge into the motor's own envelope. */
+    const double w = fmin(p.motor_speed_rad_s, d->spec.motor.ratings.max_speed_rad_s);
+    p.motor_torque_nm = fmin(fmax(p.motor_torque_nm, -mot_torque_min_nm(d->motor, w)),
+                             mot_torque_max_nm(d->motor, w) > 0.0 ? mot_torque_max_nm(d->motor, w)
+                                                                  : p.motor_torque_nm);
+    ev_status st = mot_eval(d->motor, w, p.motor_torque_nm, &p.motor, err);
+    if (st != EV_OK)
+        return st;
+    p.motor_w = p.motor.loss_w;
+    st = inverter_loss(d, &p.motor, p.motor_torque_nm * w + p.motor_w, &p.inverter_w, err);
+    if (st != EV_OK)
+        return st;
+    p.loss_w = p.motor_w + p.inverter_w + p.gearbox_w;
+    p.power_elec_w = wheel_torque_nm * w_w + p.loss_w;
+    *out = p;
+    return EV_OK;
+}

@@ -1,0 +1,59 @@
+/*
+ * dt.h - a drivetrain at the wheel (MODEL.md 2.4): motor + inverter + single-speed gearbox.
+ * For (vehicle speed, wheel torque, active | idle) it gives the electrical power and the loss
+ * split motor / inverter / gearbox, and the wheel torque envelope.
+ *   P_elec = T_w w_w + P_motor + P_inverter + P_gearbox   (also when idle, with T_w = 0: the
+ *   drag of an idle drivetrain is booked as its loss, as the thesis does)
+ * Idle: no torque demanded; the gearbox still spins; with a decoupler the motor and inverter
+ * stand still and cost nothing, otherwise the motor's idle loss applies (PMSM magnets, or field
+ * weakening with the inverter active above the back-EMF speed).
+ * Units: SI (m/s, N·m at the wheel, W). Thread-safety: a dt_model is immutable after creation
+ * and may be shared by any number of threads.
+ */
+#ifndef DT_H
+#define DT_H
+
+#include "bat.h"
+#include "ev.h"
+#include "gbx.h"
+#include "inv.h"
+#include "mot.h"
+
+typedef struct dt_spec {
+    mot_spec motor;
+    inv_params inverter;
+    gbx_params gearbox;
+    double wheel_radius_m;
+} dt_spec;
+
+typedef struct dt_model dt_model;
+
+typedef enum dt_mode { DT_ACTIVE, DT_IDLE } dt_mode;
+
+typedef struct dt_point {
+    double power_elec_w;     /* at the inverter's DC side; negative when regenerating */
+    double loss_w;           /* motor + inverter + gearbox */
+    double motor_w, inverter_w, gearbox_w;
+    double motor_speed_rad_s, motor_torque_nm;
+    mot_point motor;         /* the motor's operating point */
+} dt_point;
+
+/* Ownership: returns a malloc'd model; free with dt_model_free(). NULL with err on bad input. */
+dt_model *dt_model_create(const dt_spec *spec, ev_err *err);
+void dt_model_free(dt_model *d); /* accepts NULL */
+
+const mot_model *dt_model_motor(const dt_model *d);
+const dt_spec *dt_model_spec(const dt_model *d);
+
+/* Vehicle speed at the motor's speed limit, m/s. */
+double dt_speed_max_m_s(const dt_model *d);
+/* Largest motoring wheel torque, and largest generating (braking) wheel torque as a positive
+ * number, at vehicle speed speed_m_s; zero from the speed limit on. */
+double dt_wheel_torque_max_nm(const dt_model *d, double speed_m_s);
+double dt_wheel_torque_min_nm(const dt_model *d, double speed_m_s);
+
+/* Operating point. EV_ERANGE outside the envelope or speed range (nothing written). */
+ev_status dt_eval(const dt_model *d, double speed_m_s, double wheel_torque_nm, dt_mode mode,
+                  dt_point *out, ev_err *err);
+
+#endif

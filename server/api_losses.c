@@ -1,0 +1,147 @@
+/*
+ * api_losses.c - drivetrain loss and efficiency maps at the wheel, in edge units (km/h, N·m at
+ * one wheel, W). Cells outside the envelope are null; efficiency is null where no power flows.
+ * Thread-safety: reentrant.
+ */
+#include "api_losses.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "api_model.h"
+
+typedef struct grid_out {
+    cJSON *loss, *eff, *motor, *inverter, *gearbox;
+} grid_out;
+
+static cJSON *num_or_null(bool ok, double v)
+{
+    return ok && isfinite(v) ? cJSON_CreateNumber(v) : cJSON_CreateNull();
+}
+
+/* One speed row of every grid. */
+static void grid_row(const dt_model *d, double v, const double *torques, size_t n, grid_out *g)
+{
+    cJSON *rows[5];
+    for (int k = 0; k < 5; k++)
+        rows[k] = cJSON_CreateArray();
+    for (size_t j = 0; j < n; j++) {
+        dt_point p;
+        const bool ok = dt_eval(d, v, torques[j], DT_ACTIVE, &p, NULL) == EV_OK;
+        const double p_w = torques[j] * v / dt_model_spec(d)->wheel_radius_m;
+        double eff = NAN;
+        if (ok && p_w > 0.0)
+            eff = p_w / (p_w + p.loss_w);
+        else if (ok && p_w < 0.0)
+            eff = (-p_w - p.loss_w) / -p_w;
+        cJSON_AddItemToArray(rows[0], num_or_null(ok, p.loss_w));
+        cJSON_AddItemToArray(rows[1], num_or_null(ok, eff));
+        cJSON_AddItemToArray(rows[2], num_or_null(ok, p.motor_w));
+        cJSON_AddItemToArray(rows[3], num_or_null(ok, p.inverter_w));
+        cJSON_AddItemToArray(rows[4], num_or_null(ok, p.gearbox_w));
+    }
+    cJSON_AddItemToArray(g->loss, rows[0]);
+    cJSON_AddItemToArray(g->eff, rows[1]);
+    cJSON_AddItemToArray(g->motor, rows[2]);
+    cJSON_AddItemToArray(g->inverter, rows[3]);
+    cJSON_AddItemToArray(g->gearbox, rows[4]);
+}
+
+static void add_physical(cJSON *o, const dt_model *d)
+{
+    const mot_spec *ms = dt_model_spec(d) ? &dt_model_spec(d)->motor : NULL;
+    if (!ms || ms->kind != MOT_LOSS_PHYSICAL)
+        return;
+    const mot_physical *ph = mot_model_physical(dt_model_motor(d));
+    cJSON *p = cJSON_AddObjectToObject(o, "derived_motor_parameters");
+    cJSON_AddNumberToObject(p, "pole_pairs", ph->pole_pairs);
+    cJSON_AddNumberToObject(p, "current_max_a", ph->i_max_a);
+    cJSON_AddNumberToObject(p, "phase_voltage_max_v", ph->v_max_v);
+    cJSON_AddNumberToObject(p, "base_speed_rpm", ev_rad_s_to_rpm(ph->base_speed_rad_s));
+    if (ms->tech == MOT_PMSM) {
+        cJSON_AddNumberToObject(p, "stator_resistance_ohm", ph->r_s_ohm);
+        cJSON_AddNumberToObject(p, "flux_linkage_wb", ph->psi_m_wb);
+        cJSON_AddNumberToObject(p, "ld_h", ph->l_d_h);
+        cJSON_AddNumberToObject(p, "lq_h", ph->l_q_h);
+    } else if (ms->tech == MOT_IM) {
+        cJSON_AddNumberToObject(p, "stator_resistance_ohm", ph->r_s_ohm);
+        cJSON_AddNumberToObject(p, "rotor_resistance_ohm", ph->r_r_ohm);
+        cJSON_AddNumberToObject(p, "magnetizing_inductance_h", ph->l_m_h);
+        cJSON_AddNumberToObject(p, "rated_magnetizing_current_a", ph->i_d_rated_a);
+    }
+}
+
+static cJSON *drivetrain_map(const api_spec *s, const dt_model *d, const char *axle,
+                             bool both)
+{
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "axle", axle);
+    cJSON *axles = cJSON_AddArrayToObject(o, "axles");
+    cJSON_AddItemToArray(axles, cJSON_CreateString(axle));
+    if (both)
+        cJSON_AddItemToArray(axles, cJSON_CreateString("rear"));
+    cJSON_AddNumberToObject(o, "dc_voltage_v", dt_model_spec(d)->motor.dc_voltage_v);
+    const double v_max = dt_speed_max_m_s(d);
+    double torques[2 * API_LOSSES_N_HALF + 1];
+    const double t_pos = dt_wheel_torque_max_nm(d, 0.0), t_neg = dt_wheel_torque_min_nm(d, 0.0);
+    for (int j = 0; j <= 2 * API_LOSSES_N_HALF; j++)
+        torques[j] = j < API_LOSSES_N_HALF ? -t_neg * (API_LOSSES_N_HALF - j) / API_LOSSES_N_HALF
+                                           : t_pos * (j - API_LOSSES_N_HALF) / API_LOSSES_N_HALF;
+    cJSON *sp = cJSON_AddArrayToObject(o, "speed_kmh"), *tq = cJSON_AddArrayToObject(o, "wheel_torque_nm");
+    for (size_t j = 0; j < 2 * API_LOSSES_N_HALF + 1; j++)
+        cJSON_AddItemToArray(tq, cJSON_CreateNumber(torques[j]));
+    grid_out g = {cJSON_AddArrayToObject(o, "loss_w"), cJSON_AddArrayToObject(o, "efficiency"), NULL,
+                  NULL, NULL};
+    cJSON *by = cJSON_AddObjectToObject(o, "loss_w_by_component");
+    g.motor = cJSON_AddArrayToObject(by, "motor");
+    g.inverter = cJSON_AddArrayToObject(by, "inverter");
+    g.gearbox = cJSON_AddArrayToObject(by, "gearbox");
+    cJSON *idle = cJSON_AddArrayToObject(o, "idle_loss_w");
+    cJSON *env = cJSON_AddArrayToObject(o, "envelope_wheel_torque_nm");
+    cJSON *gen = cJSON_AddArrayToObject(o, "envelope_generating_wheel_torque_nm");
+    for (int i = 0; i < API_LOSSES_N_SPEED; i++) {
+        const double v = v_max * i / (API_LOSSES_N_SPEED - 1);
+        cJSON_AddItemToArray(sp, cJSON_CreateNumber(ev_m_s_to_kmh(v)));
+        grid_row(d, v, torques, 2 * API_LOSSES_N_HALF + 1, &g);
+        dt_point p;
+        const bool ok = dt_eval(d, v, 0.0, DT_IDLE, &p, NULL) == EV_OK;
+        cJSON_AddItemToArray(idle, num_or_null(ok, p.loss_w));
+        cJSON_AddItemToArray(env, cJSON_CreateNumber(dt_wheel_torque_max_nm(d, v)));
+        cJSON_AddItemToArray(gen, cJSON_CreateNumber(dt_wheel_torque_min_nm(d, v)));
+    }
+    add_physical(o, d);
+    (void)s;
+    return o;
+}
+
+cJSON *api_losses_run(const api_spec *s, api_error *err)
+{
+    cJSON *out = cJSON_CreateObject(), *list = cJSON_AddArrayToObject(out, "drivetrains");
+    const api_axle *axles[2] = {&s->front, &s->rear};
+    static const char *const names[2] = {"front", "rear"};
+    static const char *const paths[2] = {"/front", "/rear"};
+    const cJSON *n_front = cJSON_GetObjectItemCaseSensitive(
+        cJSON_GetObjectItemCaseSensitive(s->normalized, "front"), "drivetrain");
+    const cJSON *n_rear = cJSON_GetObjectItemCaseSensitive(
+        cJSON_GetObjectItemCaseSensitive(s->normalized, "rear"), "drivetrain");
+    const bool same = n_front && n_rear && cJSON_Compare(n_front, n_rear, 1);
+    for (int k = 0; k < 2; k++) {
+        if (api_axle_drivetrains(axles[k]) == 0 || (k == 1 && same))
+            continue;
+        dt_model *d = api_dt_create(s, axles[k], paths[k], err);
+        if (!d) {
+            cJSON_Delete(out);
+            return NULL;
+        }
+        cJSON_AddItemToArray(list, drivetrain_map(s, d, names[k], k == 0 && same));
+        dt_model_free(d);
+    }
+    if (cJSON_GetArraySize(list) == 0) {
+        cJSON_Delete(out);
+        api_fail(err, 422, "no_drivetrain", "/front/layout",
+                 "the vehicle has no drivetrain: front and rear layouts are both \"none\"");
+        return NULL;
+    }
+    cJSON_AddItemToObject(out, "spec", cJSON_Duplicate(s->normalized, 1));
+    return out;
+}

@@ -1,0 +1,21 @@
+/*
+ * api_losses.h - `evtorque losses` / POST /api/v1/losses: for each distinct drivetrain of a
+ * spec, loss and efficiency over a vehicle speed x wheel torque grid (total and per component),
+ * the envelope and the idle loss against speed: what a dashboard draws as efficiency maps.
+ * Thread-safety: reentrant.
+ */
+#ifndef API_LOSSES_H
+#define API_LOSSES_H
+
+#include <cjson/cJSON.h>
+
+#include "api_error.h"
+#include "api_spec.h"
+
+#define API_LOSSES_N_SPEED 41   /* grid rows: 0 .. the drivetrain's top speed */
+#define API_LOSSES_N_HALF  20   /* grid columns on each side of zero torque */
+
+/* Ownership: returns a new cJSON, or NULL with err set. */
+cJSON *api_losses_run(const api_spec *s, api_error *err);
+
+#endif
