@@ -72,7 +72,7 @@ target_link_libraries(evtorqued PRIVATE evapi ev_flags)
 
 # Tests: one executable per core module, the JSON layer, and the CLI contract.
 enable_testing()
-foreach(m veh perf cyc)
+foreach(m veh perf cyc gbx inv bat mot dt)
   add_executable(test_${m} tests/core/test_${m}.c)
   target_include_directories(test_${m} PRIVATE tests)
   target_link_libraries(test_${m} PRIVATE evcore ev_flags)

@@ -131,20 +131,23 @@ ev_status dt_eval(const dt_model *d, double speed_m_s, double wheel_torque_nm, d
     if (mode == DT_IDLE)
         return eval_idle(d, speed_m_s, out, err);
     const double tol = 1e-9 * (1.0 + fabs(wheel_torque_nm));
-    if (wheel_torque_nm > dt_wheel_torque_max_nm(d, speed_m_s) + tol ||
-        -wheel_torque_nm > dt_wheel_torque_min_nm(d, speed_m_s) + tol)
+    const double t_max = dt_wheel_torque_max_nm(d, speed_m_s);
+    const double t_min = dt_wheel_torque_min_nm(d, speed_m_s);
+    if (wheel_torque_nm > t_max + tol || -wheel_torque_nm > t_min + tol)
         return ev_err_set(err, EV_ERANGE, "wheel_torque_nm", "wheel torque %.1f N m at %.2f m/s "
                           "is outside the drivetrain envelope [-%.1f, %.1f]", wheel_torque_nm,
-                          speed_m_s, dt_wheel_torque_min_nm(d, speed_m_s),
-                          dt_wheel_torque_max_nm(d, speed_m_s));
+                          speed_m_s, t_min, t_max);
     const double w_w = speed_m_s / d->spec.wheel_radius_m;
     dt_point p = {.motor_speed_rad_s = motor_speed(d, speed_m_s)};
     gbx_input_torque(&d->spec.gearbox, wheel_torque_nm, w_w, &p.motor_torque_nm, &p.gearbox_w);
-    /* Clamp rounding at the envelope edge into the motor's own envelope. */
+    /* Rounding at the envelope edge: keep the motor torque inside the motor's envelope. */
     const double w = fmin(p.motor_speed_rad_s, d->spec.motor.ratings.max_speed_rad_s);
-    p.motor_torque_nm = fmin(fmax(p.motor_torque_nm, -mot_torque_min_nm(d->motor, w)),
-                             mot_torque_max_nm(d->motor, w) > 0.0 ? mot_torque_max_nm(d->motor, w)
-                                                                  : p.motor_torque_nm);
+    const double tm_max = mot_torque_max_nm(d->motor, w);
+    const double tm_min = d->spec.motor.ratings.generating_scale * tm_max;
+    if (p.motor_torque_nm > tm_max && tm_max > 0.0)
+        p.motor_torque_nm = tm_max;
+    if (p.motor_torque_nm < -tm_min)
+        p.motor_torque_nm = -tm_min;
     ev_status st = mot_eval(d->motor, w, p.motor_torque_nm, &p.motor, err);
     if (st != EV_OK)
         return st;

@@ -731,10 +731,10 @@ ev_status mot_model_physical_direct(const mot_model *m, double speed_rad_s, doub
 
 /* Inverter quantities estimated from torque and speed for motors without a dq model:
  * current in proportion to torque over the envelope, voltage rising with speed to base. */
-static void estimate_electrical(const mot_model *m, double w, double t, mot_point *out)
+static void estimate_electrical(const mot_model *m, double w, double t, double t_env,
+                                mot_point *out)
 {
-    const double t_env = fmax(t >= 0.0 ? mot_torque_max_nm(m, w) : mot_torque_min_nm(m, w),
-                              1e-9 * m->spec.ratings.peak_torque_nm);
+    t_env = fmax(t_env, 1e-9 * m->spec.ratings.peak_torque_nm);
     out->current_peak_a = m->est_current_max_a * fmin(fabs(t) / t_env, 1.0);
     out->modulation_index = M_MAX_SVPWM * VOLTAGE_USE * fmin(1.0, w / m->base_speed_rad_s);
     out->power_factor = t * w >= 0.0 ? EST_PF : -EST_PF;
@@ -744,10 +744,12 @@ static void estimate_electrical(const mot_model *m, double w, double t, mot_poin
 
 static double poly_eval(const mot_poly *p, double w, double t)
 {
-    double s = 0.0;
+    /* Powers 0..3 of speed and |torque| once, then one product per term. */
     const double at = fabs(t);
+    const double pw[4] = {1.0, w, w * w, w * w * w}, pt[4] = {1.0, at, at * at, at * at * at};
+    double s = 0.0;
     for (size_t k = 0; k < p->n; k++)
-        s += p->k[k] * pow(w, p->i[k]) * pow(at, p->j[k]);
+        s += p->k[k] * pw[p->i[k] & 3] * pt[p->j[k] & 3];
     return s;
 }
 
@@ -756,8 +758,10 @@ ev_status mot_eval(const mot_model *m, double speed_rad_s, double torque_nm, mot
 {
     const double w = speed_rad_s, t = torque_nm;
     const double tol = 1e-9 * m->spec.ratings.peak_torque_nm;
+    const double t_max = mot_torque_max_nm(m, w);
+    const double t_min = m->spec.ratings.generating_scale * t_max;
     if (!(w >= 0.0 && w <= m->spec.ratings.max_speed_rad_s) ||
-        !(t <= mot_torque_max_nm(m, w) + tol && t >= -mot_torque_min_nm(m, w) - tol))
+        !(t <= t_max + tol && t >= -t_min - tol))
         return ev_err_set(err, EV_ERANGE, "torque_nm", "operating point %.1f N m at %.1f rad/s "
                           "is outside the motor envelope", t, w);
     mot_point p = {0};
@@ -768,7 +772,7 @@ ev_status mot_eval(const mot_model *m, double speed_rad_s, double torque_nm, mot
     if (m->spec.kind == MOT_LOSS_POLYNOMIAL) {
         p.loss_w = fmax(poly_eval(&m->spec.poly, w, t), 0.0);
         p.copper_w = p.loss_w;
-        estimate_electrical(m, w, t, &p);
+        estimate_electrical(m, w, t, t >= 0.0 ? t_max : t_min, &p);
         *out = p;
         return EV_OK;
     }
@@ -780,7 +784,7 @@ ev_status mot_eval(const mot_model *m, double speed_rad_s, double torque_nm, mot
     p.loss_w = bilinear(m->loss, m->nt, i, j, u, v);
     if (m->spec.kind == MOT_LOSS_TABLE) {
         p.copper_w = p.loss_w;
-        estimate_electrical(m, w, t, &p);
+        estimate_electrical(m, w, t, t >= 0.0 ? t_max : t_min, &p);
     } else {
         p.copper_w = bilinear(m->cu, m->nt, i, j, u, v);
         p.iron_w = bilinear(m->fe, m->nt, i, j, u, v);
@@ -815,6 +819,11 @@ ev_status mot_eval_idle(const mot_model *m, double speed_rad_s, mot_point *out, 
         for (size_t k = 0; k < q->n_idle; k++)
             s += q->idle_k[k] * pow(w, q->idle_i[k]);
         p.loss_w = p.mech_w = fmax(s, 0.0);
+        *out = p;
+        return EV_OK;
+    }
+    if (m->spec.kind == MOT_LOSS_PHYSICAL && m->spec.tech == MOT_IM) {
+        p.loss_w = p.mech_w = mech_loss_w(&m->phys, w); /* de-fluxed */
         *out = p;
         return EV_OK;
     }

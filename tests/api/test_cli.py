@@ -102,6 +102,49 @@ slow = run_json(["perf", spec_file({"preset": "quad-suv", "front": {"drivetrain"
 check(slow["accel_0_100_s"] is None and slow["limited_by"]["accel_0_100"] == "unreachable",
       "unreachable 0-100 is null")
 
+# losses: shapes, the polynomial passed through exactly, one entry per distinct drivetrain
+VEH = {"mass_kg": 2000, "wheel_radius_m": 0.3, "wheelbase_m": 2.7, "cg_to_front_m": 1.3,
+       "cg_height_m": 0.5, "drag_coefficient": 0.3, "frontal_area_m2": 2.2, "rolling_resistance": 0.01}
+terms = [[0, 0, 100.0], [1, 0, 0.3], [0, 2, 0.01], [1, 2, 1e-5]]
+ideal = {"motor": {"peak_torque_nm": 300, "peak_power_w": 60000, "max_speed_rpm": 12000,
+                   "losses": {"model": "polynomial", "terms": terms}},
+         "inverter": {"model": "ideal"},
+         "gearbox": {"ratio": 8, "mesh_efficiency": 1.0, "spin_loss_nm": [0, 0]}}
+out = run_json(["losses", spec_file({"vehicle": VEH, "front": {"layout": "axle", "drivetrain": ideal}})])
+check(len(out["drivetrains"]) == 1 and out["drivetrains"][0]["axles"] == ["front", "rear"],
+      "identical front and rear: one map")
+dt0 = out["drivetrains"][0]
+nv, nt = len(dt0["speed_kmh"]), len(dt0["wheel_torque_nm"])
+check(nv == 41 and nt == 41 and dt0["wheel_torque_nm"][20] == 0, "41 x 41 grid with zero torque")
+check(abs(dt0["speed_kmh"][-1] - 12000 * 2 * math.pi / 60 * 0.3 / 8 * 3.6) < 1e-9, "grid to top speed")
+worst, nulls = 0.0, 0
+for i, v in enumerate(dt0["speed_kmh"]):
+    wm = v / 3.6 / 0.3 * 8
+    env = dt0["envelope_wheel_torque_nm"][i]
+    for j, t in enumerate(dt0["wheel_torque_nm"]):
+        got = dt0["loss_w"][i][j]
+        if got is None:
+            nulls += 1
+            check(t > env * (1 + 1e-9) or -t > dt0["envelope_generating_wheel_torque_nm"][i] * (1 + 1e-9)
+                  or i == nv - 1, "null only outside the envelope")
+            continue
+        tm = abs(t) / 8
+        want = sum(k * wm ** a * tm ** b for a, b, k in terms)
+        worst = max(worst, abs(got - want) / want)
+        check(got == dt0["loss_w_by_component"]["motor"][i][j], "all loss in the motor")
+check(worst < 1e-12 and nulls > 0, "polynomial through an ideal chain (worst %.1e)" % worst)
+mixed = run_json(["losses", spec_file({"preset": "model3-awd"})])
+check([d["axle"] for d in mixed["drivetrains"]] == ["front", "rear"], "two distinct drivetrains")
+check(mixed["drivetrains"][0]["derived_motor_parameters"]["pole_pairs"] == 2, "IM front")
+check(mixed["drivetrains"][1]["derived_motor_parameters"]["pole_pairs"] == 4, "PMSM rear")
+q = run_json(["losses", spec_file({"preset": "quad-suv"})])["drivetrains"][0]
+k100 = min(range(41), key=lambda i: abs(q["speed_kmh"][i] - 100))
+check(q["idle_loss_w"][k100] > 100, "PMSM idle at 100 km/h costs magnet iron loss")
+ok = all(e is None or 0 < e <= 1 for row in q["efficiency"] for e in row)
+check(ok, "efficiencies in (0, 1]")
+rc, _, err = run(["losses", spec_file({"preset": "quad-suv", "front": {"layout": "none"}, "rear": {"layout": "none"}})])
+check(rc == 2 and "no_drivetrain" in err, "no drivetrain at all is refused")
+
 # errors: exit 2, one JSON object on stderr naming the path
 rc, out, err = run(["perf", spec_file({"preset": "quad-suv", "vehicle": {"mass_kg": -5}})])
 check(rc == 2 and out == "", "bad spec exit 2, nothing on stdout")
@@ -115,7 +158,7 @@ rc, _, _ = run(["frobnicate"])
 check(rc == 2, "unknown command exit 2")
 rc, _, _ = run([])
 check(rc == 2, "no command exit 2")
-for cmd in ("perf", "cycles", "presets", "schema"):
+for cmd in ("perf", "losses", "cycles", "presets", "schema"):
     rc, out, _ = run([cmd, "--help"])
     check(rc == 0 and "usage: evtorque " + cmd in out, "%s --help" % cmd)
 rc, out, _ = run(["--help"])

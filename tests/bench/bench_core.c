@@ -3,6 +3,7 @@
  * on the quad-suv preset. Prints figures; asserts nothing.
  */
 #include "api_spec.h"
+#include "dt.h"
 #include "veh.h"
 
 #include <stdio.h>
@@ -14,6 +15,60 @@ static double now_s(void)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static dt_spec drivetrain(mot_tech tech, mot_loss_kind kind)
+{
+    static double w[41], t[41], loss[41 * 41];
+    for (int i = 0; i < 41; i++) {
+        w[i] = 1675.5 * i / 40.0;
+        t[i] = -200.0 + 10.0 * i;
+    }
+    for (int k = 0; k < 41 * 41; k++)
+        loss[k] = 100.0 + 0.01 * k;
+    return (dt_spec){.motor = {.tech = tech, .ratings = {200, 80000, 1675.5, 100, 40000, 1.0},
+                               .kind = kind, .dc_voltage_v = 356.16,
+                               .poly = {.n = 4, .i = {0, 1, 0, 1}, .j = {0, 0, 2, 2},
+                                        .k = {150, 0.5, 0.02, 1e-5}},
+                               .table = {41, 41, w, t, loss, false, NULL}},
+                     .inverter = {INV_IGBT, 0.8, 0.001, 0.9, 0.0008, 0.040, 0.008, 400, 450, 10000, 30, 0},
+                     .gearbox = {10.5, 0.98, 0.04, 3.5e-5, false, 0.005},
+                     .wheel_radius_m = 0.36};
+}
+
+/* ns per drivetrain loss evaluation (wheel speed and torque to electrical power, with the
+ * inverter's IGBT model), per motor model, and the time to build (tabulate) each model. */
+static double bench_drivetrains(void)
+{
+    static const struct {
+        const char *name;
+        mot_tech tech;
+        mot_loss_kind kind;
+    } cases[] = {{"polynomial", MOT_PMSM, MOT_LOSS_POLYNOMIAL}, {"table 41x41", MOT_PMSM, MOT_LOSS_TABLE},
+                 {"physical PMSM (tabulated)", MOT_PMSM, MOT_LOSS_PHYSICAL},
+                 {"physical IM (tabulated)", MOT_IM, MOT_LOSS_PHYSICAL},
+                 {"physical SRM (closed form)", MOT_SRM, MOT_LOSS_PHYSICAL}};
+    double sink = 0.0;
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        const dt_spec s = drivetrain(cases[c].tech, cases[c].kind);
+        double t0 = now_s();
+        dt_model *d = dt_model_create(&s, NULL);
+        const double t_build = now_s() - t0;
+        const long n = 2000000;
+        t0 = now_s();
+        for (long i = 0; i < n; i++) {
+            const double v = 1.0 + (double)(i % 5000) * 0.01;
+            const double tw = dt_wheel_torque_max_nm(d, v) * ((double)(i % 199) / 99.0 - 1.0);
+            dt_point p;
+            if (dt_eval(d, v, tw, DT_ACTIVE, &p, NULL) == EV_OK)
+                sink += p.loss_w;
+        }
+        const double t_eval = now_s() - t0;
+        printf("drivetrain loss evaluation, %-27s %6.1f ns   (model built in %.2f ms)\n",
+               cases[c].name, t_eval / (double)n * 1e9, t_build * 1e3);
+        dt_model_free(d);
+    }
+    return sink;
 }
 
 int main(void)
@@ -51,6 +106,7 @@ int main(void)
     t1 = now_s();
     printf("0-100 km/h computation: %.1f us (%d runs, adhesion-limited start)\n",
            (t1 - t0) / n_acc * 1e6, n_acc);
+    sink += bench_drivetrains();
     api_spec_free(&spec);
     return sink > 0.0 ? 0 : 1;
 }

@@ -1,0 +1,122 @@
+/*
+ * test_dt.c - a drivetrain at the wheel (MODEL.md 2.4): the chain gearbox -> motor -> inverter
+ * against hand values, the wheel envelope, idle with and without a decoupler.
+ */
+#include "check.h"
+#include "dt.h"
+
+static const double R_W = 0.36;
+
+static dt_spec poly_drivetrain(void)
+{
+    dt_spec s = {.motor = {.tech = MOT_PMSM, .ratings = {200, 80000, 16000 * 2 * EV_PI / 60, 100, 40000, 1.0},
+                           .kind = MOT_LOSS_POLYNOMIAL, .dc_voltage_v = 356.16,
+                           .poly = {.n = 3, .i = {0, 1, 0}, .j = {0, 0, 2}, .k = {150, 0.5, 0.02}}},
+                 .inverter = {.model = INV_CONSTANT, .efficiency = 0.97},
+                 .gearbox = {9.0, 0.98, 0.04, 3.5e-5, false, 0.005},
+                 .wheel_radius_m = R_W};
+    return s;
+}
+
+static void the_chain_gives_the_hand_computed_loss(void)
+{
+    const dt_spec s = poly_drivetrain();
+    dt_model *d = dt_model_create(&s, NULL);
+    const double v = 20.0, tw = 900.0, ww = v / R_W, wm = 9 * ww;
+    const double spin = 0.04 + 3.5e-5 * wm;
+    const double tm = tw / (9 * 0.98) + spin;
+    const double p_mot = 150 + 0.5 * wm + 0.02 * tm * tm;
+    const double p_inv = (tm * wm + p_mot) * (1 / 0.97 - 1);
+    const double p_gbx = tm * wm - tw * ww;
+    dt_point p;
+    CHECK(dt_eval(d, v, tw, DT_ACTIVE, &p, NULL) == EV_OK);
+    CHECK_NEAR_REL(p.motor_torque_nm, tm, 1e-14);
+    CHECK_NEAR_REL(p.motor_w, p_mot, 1e-12);
+    CHECK_NEAR_REL(p.inverter_w, p_inv, 1e-12);
+    CHECK_NEAR_REL(p.gearbox_w, p_gbx, 1e-12);
+    CHECK_NEAR_REL(p.power_elec_w, tw * ww + p_mot + p_inv + p_gbx, 1e-12);
+    /* regenerating: the electrical power is what is left after the losses */
+    CHECK(dt_eval(d, v, -900.0, DT_ACTIVE, &p, NULL) == EV_OK);
+    CHECK(p.power_elec_w < 0.0 && -p.power_elec_w < 900.0 * ww);
+    CHECK_NEAR_REL(p.power_elec_w, -900.0 * ww + p.loss_w, 1e-12);
+    dt_model_free(d);
+}
+
+static void an_ideal_drivetrain_passes_the_polynomial_through(void)
+{
+    dt_spec s = poly_drivetrain();
+    s.inverter.model = INV_IDEAL;
+    s.gearbox = (gbx_params){1.0, 1.0, 0.0, 0.0, false, 0.0};
+    dt_model *d = dt_model_create(&s, NULL);
+    dt_point p;
+    const double v = 30.0, w = v / R_W;
+    CHECK(dt_eval(d, v, -150.0, DT_ACTIVE, &p, NULL) == EV_OK);
+    CHECK_NEAR_REL(p.loss_w, 150 + 0.5 * w + 0.02 * 150 * 150, 1e-14);
+    CHECK(p.gearbox_w == 0.0 && p.inverter_w == 0.0);
+    dt_model_free(d);
+}
+
+static void wheel_envelope_is_the_motor_envelope_through_the_gearbox(void)
+{
+    const dt_spec s = poly_drivetrain();
+    dt_model *d = dt_model_create(&s, NULL);
+    const double v = 10.0, wm = 9 * v / R_W, spin = 0.04 + 3.5e-5 * wm;
+    CHECK_NEAR_REL(dt_wheel_torque_max_nm(d, v), (200 - spin) * 0.98 * 9, 1e-14);
+    CHECK_NEAR_REL(dt_wheel_torque_min_nm(d, v), (200 + spin) * 9 / 0.98, 1e-14);
+    CHECK_NEAR_REL(dt_speed_max_m_s(d), 16000 * 2 * EV_PI / 60 * R_W / 9, 1e-14);
+    CHECK(dt_wheel_torque_max_nm(d, dt_speed_max_m_s(d)) == 0.0);
+    dt_point p;
+    CHECK(dt_eval(d, v, dt_wheel_torque_max_nm(d, v) * 1.001, DT_ACTIVE, &p, NULL) == EV_ERANGE);
+    CHECK(dt_eval(d, -1.0, 0.0, DT_ACTIVE, &p, NULL) == EV_ERANGE);
+    CHECK(dt_eval(d, dt_speed_max_m_s(d) * 1.01, 0.0, DT_IDLE, &p, NULL) == EV_ERANGE);
+    dt_model_free(d);
+}
+
+static void idle_with_a_decoupler_costs_only_the_gearbox_spin(void)
+{
+    dt_spec s = poly_drivetrain();
+    s.motor.kind = MOT_LOSS_PHYSICAL;
+    s.inverter = (inv_params){INV_IGBT, 0.8, 0.001, 0.9, 0.0008, 0.040, 0.008, 400, 450, 10000, 30, 0};
+    dt_model *d = dt_model_create(&s, NULL);
+    const double v = 25.0, wm = 9 * v / R_W;
+    dt_point p;
+    CHECK(dt_eval(d, v, 0.0, DT_IDLE, &p, NULL) == EV_OK);
+    CHECK_NEAR_REL(p.gearbox_w, (0.04 + 3.5e-5 * wm) * wm, 1e-12);
+    CHECK(p.motor_w > 0.0); /* magnets still induce iron loss */
+    CHECK_NEAR_REL(p.loss_w, p.motor_w + p.inverter_w + p.gearbox_w, 1e-15);
+    CHECK_NEAR_REL(p.power_elec_w, p.loss_w, 1e-15);
+    dt_model_free(d);
+    s.gearbox.decoupler = true;
+    d = dt_model_create(&s, NULL);
+    CHECK(dt_eval(d, v, 0.0, DT_IDLE, &p, NULL) == EV_OK);
+    CHECK(p.motor_w == 0.0 && p.inverter_w == 0.0);
+    CHECK_NEAR_REL(p.loss_w, (0.04 + 3.5e-5 * wm) * wm, 1e-12);
+    dt_model_free(d);
+}
+
+static void pmsm_idle_switches_the_inverter_on_above_the_back_emf_speed(void)
+{
+    dt_spec s = poly_drivetrain();
+    s.motor.kind = MOT_LOSS_PHYSICAL;
+    s.inverter = (inv_params){INV_IGBT, 0.8, 0.001, 0.9, 0.0008, 0.040, 0.008, 400, 450, 10000, 30, 0};
+    dt_model *d = dt_model_create(&s, NULL);
+    const mot_physical *ph = mot_model_physical(dt_model_motor(d));
+    const double w_emf = 356.16 / sqrt(3.0) / (ph->pole_pairs * ph->psi_m_wb);
+    const double v_emf = w_emf * R_W / 9;
+    dt_point lo, hi;
+    CHECK(dt_eval(d, 0.8 * v_emf, 0.0, DT_IDLE, &lo, NULL) == EV_OK);
+    CHECK(dt_eval(d, 0.5 * (v_emf + dt_speed_max_m_s(d)), 0.0, DT_IDLE, &hi, NULL) == EV_OK);
+    CHECK(lo.inverter_w == 0.0);
+    CHECK(hi.inverter_w > 30.0); /* standby plus the field-weakening current */
+    dt_model_free(d);
+}
+
+int main(void)
+{
+    the_chain_gives_the_hand_computed_loss();
+    an_ideal_drivetrain_passes_the_polynomial_through();
+    wheel_envelope_is_the_motor_envelope_through_the_gearbox();
+    idle_with_a_decoupler_costs_only_the_gearbox_spin();
+    pmsm_idle_switches_the_inverter_on_above_the_back_emf_speed();
+    return CHECK_DONE();
+}

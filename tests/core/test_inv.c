@@ -1,0 +1,88 @@
+/*
+ * test_inv.c - inverter losses (MODEL.md 2.2) against a hand-computed point: I = 300 A,
+ * m = 0.9, cos(phi) = +/-0.85, V_dc = 400 V, the IGBT defaults. Per switch position, by hand:
+ * P_T = 0.8*300*(1/(2 pi) + 0.765/8) + 0.001*300^2*(1/8 + 0.765/(3 pi)) = 79.7024 W,
+ * P_D = 0.9*300*(1/(2 pi) - 0.765/8) + 0.0008*300^2*(1/8 - 0.765/(3 pi)) = 20.3089 W,
+ * P_sw = 10 kHz * 48 mJ * 300/(pi 450) * 400/400 = 101.8592 W; six positions + 30 W standby.
+ */
+#include "check.h"
+#include "inv.h"
+
+static const inv_params igbt = {INV_IGBT, 0.8, 0.001, 0.9, 0.0008, 0.040, 0.008, 400, 450, 10000, 30, 0};
+
+static void igbt_motoring_point_by_hand(void)
+{
+    const inv_point pt = {300, 0.9, 0.85, 400, 0};
+    double loss;
+    CHECK(inv_loss_eval(&igbt, &pt, &loss, NULL) == EV_OK);
+    CHECK_NEAR_REL(loss, 6 * (79.70239822997287 + 20.30891512447735 + 101.85916357881302) + 30, 1e-12);
+    CHECK_NEAR_REL(loss, 1241.2228615995796, 1e-12);
+}
+
+static void generating_moves_conduction_to_the_diodes(void)
+{
+    const inv_point pt = {300, 0.9, -0.85, 400, 0};
+    double loss;
+    CHECK(inv_loss_eval(&igbt, &pt, &loss, NULL) == EV_OK);
+    /* P_T = 19.1920 W, P_D = 83.6348 W by the same formulas with m cos(phi) = -0.765 */
+    CHECK_NEAR_REL(loss, 6 * (19.191974454136886 + 83.63475414514613 + 101.85916357881302) + 30, 1e-12);
+}
+
+static void switching_loss_scales_with_dc_voltage(void)
+{
+    const inv_point a = {300, 0.9, 0.85, 400, 0}, b = {300, 0.9, 0.85, 800, 0};
+    double la, lb;
+    inv_loss_eval(&igbt, &a, &la, NULL);
+    inv_loss_eval(&igbt, &b, &lb, NULL);
+    CHECK_NEAR_REL(lb - la, 6 * 101.85916357881302, 1e-12);
+}
+
+static void sic_conduction_is_r_i_squared_over_four_per_position(void)
+{
+    const inv_params sic = {INV_SIC, 0.0, 0.003, 0.0, 0.003, 0.0, 0.0, 800, 400, 10000, 0, 0};
+    const inv_point pt = {300, 0.9, 0.85, 800, 0};
+    double loss;
+    CHECK(inv_loss_eval(&sic, &pt, &loss, NULL) == EV_OK);
+    /* r I^2 (1/8 + x) + r I^2 (1/8 - x) = r I^2 / 4 per position, whatever m and cos(phi) */
+    CHECK_NEAR_REL(loss, 6 * 0.003 * 300.0 * 300.0 / 4.0, 1e-12); /* 405 W */
+}
+
+static void constant_and_ideal_models(void)
+{
+    const inv_params c = {INV_CONSTANT, 0, 0, 0, 0, 0, 0, 0, 0, 0, 5.0, 0.97};
+    const inv_params ideal = {INV_IDEAL, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    inv_point pt = {100, 0.5, 0.9, 400, 10000};
+    double loss;
+    CHECK(inv_loss_eval(&c, &pt, &loss, NULL) == EV_OK);
+    CHECK_NEAR_REL(loss, 10000 * (1 / 0.97 - 1) + 5.0, 1e-12);
+    pt.ac_power_w = -10000;
+    CHECK(inv_loss_eval(&c, &pt, &loss, NULL) == EV_OK);
+    CHECK_NEAR_REL(loss, 10000 * 0.03 + 5.0, 1e-12);
+    CHECK(inv_loss_eval(&ideal, &pt, &loss, NULL) == EV_OK && loss == 0.0);
+}
+
+static void bad_points_and_parameters_are_refused(void)
+{
+    double loss = -1;
+    const inv_point neg = {-1, 0.5, 0.9, 400, 0}, pf = {10, 0.5, 1.5, 400, 0};
+    CHECK(inv_loss_eval(&igbt, &neg, &loss, NULL) == EV_ERANGE && loss == -1);
+    CHECK(inv_loss_eval(&igbt, &pf, &loss, NULL) == EV_ERANGE);
+    inv_params b = igbt;
+    b.r_ce_ohm = -0.1;
+    CHECK(inv_params_validate(&b, NULL) == EV_EINVAL);
+    b = igbt;
+    b.i_ref_a = 0;
+    CHECK(inv_params_validate(&b, NULL) == EV_EINVAL);
+    CHECK(inv_params_validate(&igbt, NULL) == EV_OK);
+}
+
+int main(void)
+{
+    igbt_motoring_point_by_hand();
+    generating_moves_conduction_to_the_diodes();
+    switching_loss_scales_with_dc_voltage();
+    sic_conduction_is_r_i_squared_over_four_per_position();
+    constant_and_ideal_models();
+    bad_points_and_parameters_are_refused();
+    return CHECK_DONE();
+}
