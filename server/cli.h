@@ -11,6 +11,7 @@ int cli_cycles(int argc, char **argv);
 int cli_presets(int argc, char **argv);
 int cli_perf(int argc, char **argv);
 int cli_losses(int argc, char **argv);
+int cli_map(int argc, char **argv);
 int cli_schema(int argc, char **argv);
 /* Report an unknown command as a JSON error; returns 2. */
 int cli_unknown_command(const char *name);

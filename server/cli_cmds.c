@@ -5,6 +5,7 @@
 #include "api_cycles.h"
 #include "api_error.h"
 #include "api_losses.h"
+#include "api_map.h"
 #include "api_perf.h"
 #include "api_spec.h"
 #include "cli.h"
@@ -158,6 +159,25 @@ int cli_losses(int argc, char **argv)
     if (load_spec(argc, argv, &spec, &err))
         return print_error(&err);
     cJSON *out = api_losses_run(&spec, &err);
+    api_spec_free(&spec);
+    return out ? print_json(out) : print_error(&err);
+}
+
+int cli_map(int argc, char **argv)
+{
+    if (wants_help(argc, argv)) {
+        printf("usage: evtorque map SPEC.json\n\n"
+               "The switching torque tau_sw(V) of the CA strategy (null where SA or ED is always\n"
+               "better, with the regime saying which) and the I-CA maps r*(V, tau_side) for\n"
+               "traction and braking, with the side loss under ED, SA and the optimum at every\n"
+               "grid point. Side torque is the sum of the wheel torques on one side of the car.\n");
+        return 0;
+    }
+    api_error err = {0};
+    api_spec spec;
+    if (load_spec(argc, argv, &spec, &err))
+        return print_error(&err);
+    cJSON *out = api_map_run(&spec, &err);
     api_spec_free(&spec);
     return out ? print_json(out) : print_error(&err);
 }

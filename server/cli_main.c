@@ -13,6 +13,7 @@ static const struct {
     const char *usage;
 } commands[] = {
     {"perf", cli_perf, "perf SPEC.json          top speed, gradeability, 0-100 km/h, braking"},
+    {"map", cli_map, "map SPEC.json           switching torque and I-CA maps"},
     {"losses", cli_losses, "losses SPEC.json        drivetrain loss and efficiency maps"},
     {"cycles", cli_cycles, "cycles [NAME|FILE] [--csv]  list built-in cycles / print one"},
     {"presets", cli_presets, "presets [NAME]          list built-in presets / print one"},

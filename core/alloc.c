@@ -1,0 +1,475 @@
+/*
+ * alloc.c - torque distribution strategies, the switching torque and the offline maps
+ * (thesis 3.2, MODEL.md 4).
+ * Units: SI. Thread-safety: pure; maps are immutable once built.
+ */
+#include "alloc.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define SCAN_N       16   /* interior scan points of every minimisation in r */
+#define GOLDEN       0.6180339887498949
+#define R_TOL        1e-7
+#define TAU_SW_SCAN  64
+
+/* ---------- one wheel of an axle ---------- */
+
+static double wheel_env(const alloc_axle *a, double v, bool braking)
+{
+    if (!a->dt)
+        return 0.0;
+    const double t = braking ? dt_wheel_torque_min_nm(a->dt, v) : dt_wheel_torque_max_nm(a->dt, v);
+    return a->shared ? 0.5 * t : t;
+}
+
+typedef struct wheel_eval {
+    double loss_w, power_w, motor_w, inverter_w, gearbox_w;
+} wheel_eval;
+
+/* A wheel's share of its drivetrain at wheel torque tau (idle when tau is exactly zero). */
+static ev_status wheel_loss(const alloc_axle *a, double v, double tau, wheel_eval *out,
+                            ev_err *err)
+{
+    memset(out, 0, sizeof *out);
+    if (!a->dt)
+        return EV_OK;
+    const double k = a->shared ? 2.0 : 1.0;
+    dt_point p;
+    const ev_status st = dt_eval(a->dt, v, k * tau, tau == 0.0 ? DT_IDLE : DT_ACTIVE, &p, err);
+    if (st != EV_OK)
+        return st;
+    *out = (wheel_eval){p.loss_w / k, p.power_elec_w / k, p.motor_w / k, p.inverter_w / k,
+                        p.gearbox_w / k};
+    return EV_OK;
+}
+
+static ev_status side_eval(const alloc_vehicle *v, double speed, double tau, double r,
+                           wheel_eval *f, wheel_eval *b, ev_err *err)
+{
+    const double tf = tau == 0.0 ? 0.0 : r * tau, tr = tau == 0.0 ? 0.0 : (1.0 - r) * tau;
+    ev_status st = wheel_loss(&v->front, speed, tf, f, err);
+    if (st == EV_OK)
+        st = wheel_loss(&v->rear, speed, tr, b, err);
+    return st;
+}
+
+ev_status alloc_side_loss(const alloc_vehicle *v, double speed_m_s, double tau_nm, double r,
+                          double *loss_w_out, ev_err *err)
+{
+    wheel_eval f, b;
+    const ev_status st = side_eval(v, speed_m_s, tau_nm, r, &f, &b, err);
+    if (st == EV_OK)
+        *loss_w_out = f.loss_w + b.loss_w;
+    return st;
+}
+
+/* ---------- feasible r ---------- */
+
+static double r_min_of(const alloc_vehicle *v)
+{
+    return fmin(fmax(v->front_ratio_min, 0.0), 1.0);
+}
+
+/* Feasible interval of r for |tau| with the envelopes and the lower bound lo_extra. */
+static bool r_interval(const alloc_vehicle *v, double speed, double tau, double lo_extra,
+                       double *lo, double *hi)
+{
+    if (!v->front.dt || !v->rear.dt) {
+        *lo = *hi = v->front.dt ? 1.0 : 0.0;
+        const double e = wheel_env(v->front.dt ? &v->front : &v->rear, speed, tau < 0.0);
+        return fabs(tau) <= e * (1.0 + 1e-12);
+    }
+    const bool braking = tau < 0.0;
+    const double ef = wheel_env(&v->front, speed, braking), er = wheel_env(&v->rear, speed, braking);
+    const double t = fabs(tau);
+    *lo = fmax(fmax(r_min_of(v), lo_extra), t > 0.0 ? 1.0 - er / t : 0.0);
+    *hi = fmin(1.0, t > 0.0 ? ef / t : 1.0);
+    if (*lo > *hi && *lo - *hi < 1e-12)
+        *hi = *lo;
+    return *lo <= *hi;
+}
+
+static double side_max(const alloc_vehicle *v, double speed, bool braking, double lo_extra)
+{
+    const double ef = wheel_env(&v->front, speed, braking), er = wheel_env(&v->rear, speed, braking);
+    if (!v->front.dt)
+        return er;
+    if (!v->rear.dt)
+        return ef;
+    const double rmin = fmax(r_min_of(v), lo_extra);
+    return fmin(ef + er, rmin > 0.0 ? ef / rmin : HUGE_VAL);
+}
+
+double alloc_side_torque_max_nm(const alloc_vehicle *v, double speed_m_s)
+{
+    return side_max(v, speed_m_s, false, 0.0);
+}
+
+double alloc_side_torque_min_nm(const alloc_vehicle *v, double speed_m_s)
+{
+    return side_max(v, speed_m_s, true, 0.0);
+}
+
+/* ---------- minimisation in r ---------- */
+
+typedef struct r_ctx {
+    const alloc_vehicle *v;
+    double speed, tau;
+} r_ctx;
+
+static double loss_at(const r_ctx *c, double r)
+{
+    double l;
+    return alloc_side_loss(c->v, c->speed, c->tau, r, &l, NULL) == EV_OK ? l : HUGE_VAL;
+}
+
+static double golden(const r_ctx *c, double a, double b)
+{
+    double x1 = b - GOLDEN * (b - a), x2 = a + GOLDEN * (b - a);
+    double f1 = loss_at(c, x1), f2 = loss_at(c, x2);
+    while (b - a > R_TOL) {
+        if (f1 < f2) {
+            b = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = b - GOLDEN * (b - a);
+            f1 = loss_at(c, x1);
+        } else {
+            a = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = a + GOLDEN * (b - a);
+            f2 = loss_at(c, x2);
+        }
+    }
+    return 0.5 * (a + b);
+}
+
+static void consider(const r_ctx *c, double r, double *best_r, double *best_l)
+{
+    const double l = loss_at(c, r);
+    if (l < *best_l) {
+        *best_l = l;
+        *best_r = r;
+    }
+}
+
+/* Global minimum on [lo, hi]: scan, keep ED and SA, refine around the best scan point. */
+static double minimise(const r_ctx *c, double lo, double hi, double *loss_out)
+{
+    double best_r = lo, best_l = HUGE_VAL;
+    if (hi - lo <= 1e-12) {
+        *loss_out = loss_at(c, lo);
+        return lo;
+    }
+    int best_k = 0;
+    for (int k = 0; k <= SCAN_N; k++) {
+        const double r = lo + (hi - lo) * k / SCAN_N, l = loss_at(c, r);
+        if (l < best_l) {
+            best_l = l;
+            best_r = r;
+            best_k = k;
+        }
+    }
+    const double a = lo + (hi - lo) * (best_k > 0 ? best_k - 1 : 0) / SCAN_N;
+    const double b = lo + (hi - lo) * (best_k < SCAN_N ? best_k + 1 : SCAN_N) / SCAN_N;
+    consider(c, golden(c, a, b), &best_r, &best_l);
+    if (0.5 >= lo && 0.5 <= hi)
+        consider(c, 0.5, &best_r, &best_l);
+    *loss_out = best_l;
+    return best_r;
+}
+
+ev_status alloc_optimum(const alloc_vehicle *v, double speed_m_s, double tau_nm, double r_lo_extra,
+                        double *r_out, double *loss_w_out, ev_err *err)
+{
+    double lo, hi;
+    if (!r_interval(v, speed_m_s, tau_nm, r_lo_extra, &lo, &hi))
+        return ev_err_set(err, EV_ERANGE, "tau_nm", "side torque %.1f N m at %.2f m/s exceeds "
+                          "the drivetrains", tau_nm, speed_m_s);
+    const r_ctx c = {v, speed_m_s, tau_nm};
+    double l;
+    const double r = minimise(&c, lo, hi, &l);
+    *r_out = r;
+    if (loss_w_out)
+        *loss_w_out = l;
+    return EV_OK;
+}
+
+/* ---------- switching torque (eq. 3.30) ---------- */
+
+static double sa_minus_ed(const alloc_vehicle *v, double speed, double tau)
+{
+    double sa, ed;
+    if (alloc_side_loss(v, speed, tau, 1.0, &sa, NULL) != EV_OK ||
+        alloc_side_loss(v, speed, tau, 0.5, &ed, NULL) != EV_OK)
+        return NAN;
+    return sa - ed;
+}
+
+alloc_regime alloc_switching_torque(const alloc_vehicle *v, double speed_m_s, bool braking,
+                                    double *tau_out)
+{
+    *tau_out = NAN;
+    if (!v->front.dt || !v->rear.dt)
+        return ALLOC_NO_DRIVE;
+    const double ef = wheel_env(&v->front, speed_m_s, braking);
+    const double er = wheel_env(&v->rear, speed_m_s, braking);
+    const double lim = fmin(ef, 2.0 * fmin(ef, er)) * (1.0 - 1e-9);
+    if (!(lim > 0.0))
+        return ALLOC_NO_DRIVE;
+    const double sign = braking ? -1.0 : 1.0;
+    double prev_t = 0.0, prev_d = NAN;
+    for (int k = 1; k <= TAU_SW_SCAN; k++) {
+        const double t = lim * k / TAU_SW_SCAN, d = sa_minus_ed(v, speed_m_s, sign * t);
+        if (k == 1 && d > 0.0)
+            return ALLOC_ED_ALWAYS; /* ED already better at the lightest load */
+        if (k > 1 && prev_d < 0.0 && d >= 0.0) {
+            double a = prev_t, b = t; /* bisection on the bracket */
+            for (int it = 0; it < 100 && b - a > 1e-10 * b; it++) {
+                const double m = 0.5 * (a + b);
+                if (sa_minus_ed(v, speed_m_s, sign * m) < 0.0)
+                    a = m;
+                else
+                    b = m;
+            }
+            *tau_out = sign * 0.5 * (a + b);
+            return ALLOC_SWITCH;
+        }
+        prev_t = t;
+        prev_d = d;
+    }
+    return ALLOC_SA_ALWAYS;
+}
+
+/* ---------- maps ---------- */
+
+alloc_map *alloc_map_create(const alloc_vehicle *v, size_t n_speed, size_t n_torque,
+                            ev_err *err)
+{
+    if (n_speed < 2 || n_torque < 2 || n_speed > 1000 || n_torque > 1000) {
+        ev_err_set(err, EV_EINVAL, "n_speed", "map grid %zu x %zu outside 2..1000", n_speed,
+                   n_torque);
+        return NULL;
+    }
+    const size_t nd = 3 * n_speed + 2 * n_torque + 2 * n_speed * n_torque;
+    alloc_map *m = calloc(1, sizeof *m + nd * sizeof(double) + 2 * n_speed * sizeof(int));
+    if (!m) {
+        ev_err_set(err, EV_ENOMEM, "map", "out of memory");
+        return NULL;
+    }
+    double *d = (double *)(m + 1);
+    *m = (alloc_map){.n_speed = n_speed, .n_torque = n_torque, .speed_m_s = d,
+                     .traction_nm = d + n_speed, .braking_nm = d + n_speed + n_torque};
+    m->r_traction = m->braking_nm + n_torque;
+    m->r_braking = m->r_traction + n_speed * n_torque;
+    m->tau_sw_traction_nm = m->r_braking + n_speed * n_torque;
+    m->tau_sw_braking_nm = m->tau_sw_traction_nm + n_speed;
+    m->regime_traction = (int *)(m->tau_sw_braking_nm + n_speed);
+    m->regime_braking = m->regime_traction + n_speed;
+    double v_max = HUGE_VAL;
+    if (v->front.dt)
+        v_max = fmin(v_max, dt_speed_max_m_s(v->front.dt));
+    if (v->rear.dt)
+        v_max = fmin(v_max, dt_speed_max_m_s(v->rear.dt));
+    if (!isfinite(v_max)) {
+        alloc_map_free(m);
+        ev_err_set(err, EV_EINVAL, "drivetrain", "a map needs at least one drivetrain");
+        return NULL;
+    }
+    const double t_max = side_max(v, 0.0, false, 0.0), b_max = side_max(v, 0.0, true, 0.0);
+    for (size_t i = 0; i < n_speed; i++)
+        m->speed_m_s[i] = v_max * (double)i / (double)(n_speed - 1);
+    for (size_t j = 0; j < n_torque; j++) {
+        m->traction_nm[j] = t_max * (double)j / (double)(n_torque - 1);
+        m->braking_nm[j] = -b_max * (double)j / (double)(n_torque - 1);
+    }
+    for (size_t i = 0; i < n_speed; i++) {
+        const double s = m->speed_m_s[i];
+        m->regime_traction[i] = (int)alloc_switching_torque(v, s, false, &m->tau_sw_traction_nm[i]);
+        m->regime_braking[i] = (int)alloc_switching_torque(v, s, true, &m->tau_sw_braking_nm[i]);
+        for (size_t j = 0; j < n_torque; j++) {
+            double r = 0.5;
+            const double tt = m->traction_nm[j], tb = m->braking_nm[j];
+            m->r_traction[i * n_torque + j] =
+                j == 0 ? 0.5 : alloc_optimum(v, s, tt, 0.0, &r, NULL, NULL) == EV_OK ? r : (double)NAN;
+            m->r_braking[i * n_torque + j] =
+                j == 0 ? 0.5 : alloc_optimum(v, s, tb, 0.0, &r, NULL, NULL) == EV_OK ? r : (double)NAN;
+        }
+    }
+    return m;
+}
+
+void alloc_map_free(alloc_map *m)
+{
+    free(m);
+}
+
+double alloc_map_r(const alloc_map *m, double speed_m_s, double tau_nm)
+{
+    const bool braking = tau_nm < 0.0;
+    const double *ax = braking ? m->braking_nm : m->traction_nm;
+    const double *r = braking ? m->r_braking : m->r_traction;
+    const double t_end = ax[m->n_torque - 1], v_end = m->speed_m_s[m->n_speed - 1];
+    if (speed_m_s < 0.0 || speed_m_s > v_end || fabs(tau_nm) > fabs(t_end))
+        return NAN;
+    const double fi = speed_m_s / v_end * (double)(m->n_speed - 1);
+    const double fj = fabs(tau_nm) / fabs(t_end) * (double)(m->n_torque - 1);
+    const size_t i = (size_t)fmin(floor(fi), (double)(m->n_speed - 2));
+    const size_t j = (size_t)fmin(floor(fj), (double)(m->n_torque - 2));
+    const double u = fi - (double)i, w = fj - (double)j;
+    const double c[4] = {r[i * m->n_torque + j], r[i * m->n_torque + j + 1],
+                         r[(i + 1) * m->n_torque + j], r[(i + 1) * m->n_torque + j + 1]};
+    const double wt[4] = {(1 - u) * (1 - w), (1 - u) * w, u * (1 - w), u * w};
+    double s = 0.0, sw = 0.0;
+    for (int k = 0; k < 4; k++) /* corners beyond the envelope drop out */
+        if (!isnan(c[k])) {
+            s += wt[k] * c[k];
+            sw += wt[k];
+        }
+    return sw > 0.0 ? s / sw : (double)NAN;
+}
+
+static bool node_single_axle(int regime, double tau_sw, double tau)
+{
+    switch ((alloc_regime)regime) {
+    case ALLOC_SWITCH:
+        return fabs(tau) < fabs(tau_sw);
+    case ALLOC_ED_ALWAYS:
+        return false;
+    case ALLOC_SA_ALWAYS:
+    case ALLOC_NO_DRIVE:
+        break;
+    }
+    return true;
+}
+
+bool alloc_map_ca_single_axle(const alloc_map *m, double speed_m_s, double tau_nm)
+{
+    const bool braking = tau_nm < 0.0;
+    const int *reg = braking ? m->regime_braking : m->regime_traction;
+    const double *sw = braking ? m->tau_sw_braking_nm : m->tau_sw_traction_nm;
+    const double v_end = m->speed_m_s[m->n_speed - 1];
+    const double fi = fmin(fmax(speed_m_s / v_end, 0.0), 1.0) * (double)(m->n_speed - 1);
+    const size_t i = (size_t)fmin(floor(fi), (double)(m->n_speed - 2));
+    const double u = fi - (double)i;
+    if (reg[i] == ALLOC_SWITCH && reg[i + 1] == ALLOC_SWITCH)
+        return fabs(tau_nm) < fabs((1 - u) * sw[i] + u * sw[i + 1]);
+    const bool a = node_single_axle(reg[i], sw[i], tau_nm);
+    const bool b = node_single_axle(reg[i + 1], sw[i + 1], tau_nm);
+    return a == b ? a : (u < 0.5 ? a : b);
+}
+
+/* ---------- allocation of one side ---------- */
+
+static double strategy_r(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
+                         double speed, double tau, double lo_extra)
+{
+    switch (s) {
+    case ALLOC_ED:
+        return 0.5;
+    case ALLOC_SA:
+        return 1.0;
+    case ALLOC_CA:
+        return alloc_map_ca_single_axle(map, speed, tau) ? 1.0 : 0.5;
+    case ALLOC_ICA: {
+        const double r = alloc_map_r(map, speed, tau);
+        return isnan(r) ? 0.5 : r;
+    }
+    case ALLOC_OPT: {
+        double r = 0.5;
+        return alloc_optimum(v, speed, tau, lo_extra, &r, NULL, NULL) == EV_OK ? r : 0.5;
+    }
+    }
+    return 0.5;
+}
+
+static ev_status fill_result(const alloc_vehicle *v, double speed, double tau, double r,
+                             alloc_result *out, ev_err *err)
+{
+    wheel_eval f, b;
+    const ev_status st = side_eval(v, speed, tau, r, &f, &b, err);
+    if (st != EV_OK)
+        return st;
+    out->r = r;
+    out->front_nm = tau == 0.0 ? 0.0 : r * tau;
+    out->rear_nm = tau == 0.0 ? 0.0 : (1.0 - r) * tau;
+    out->delivered_nm = tau;
+    out->loss_w = f.loss_w + b.loss_w;
+    out->power_elec_w = f.power_w + b.power_w;
+    out->front_motor_w = f.motor_w;
+    out->front_inverter_w = f.inverter_w;
+    out->front_gearbox_w = f.gearbox_w;
+    out->rear_motor_w = b.motor_w;
+    out->rear_inverter_w = b.inverter_w;
+    out->rear_gearbox_w = b.gearbox_w;
+    return EV_OK;
+}
+
+/* Regenerative share of a braking demand: none below regen_min, full above regen_full. */
+static double regen_fade(const alloc_vehicle *v, double speed)
+{
+    if (speed <= v->regen_min_m_s)
+        return 0.0;
+    if (speed >= v->regen_full_m_s)
+        return 1.0;
+    return (speed - v->regen_min_m_s) / (v->regen_full_m_s - v->regen_min_m_s);
+}
+
+static ev_status allocate_at(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
+                             double speed, double tau, double lo_extra, alloc_result *out,
+                             ev_err *err)
+{
+    double lo = 0.5, hi = 0.5;
+    if (tau != 0.0 && !r_interval(v, speed, tau, lo_extra, &lo, &hi))
+        return ev_err_set(err, EV_ERANGE, "side_torque_nm", "side torque %.1f N m at %.2f m/s "
+                          "exceeds the drivetrains", tau, speed);
+    const double r = fmin(fmax(strategy_r(v, map, s, speed, tau, lo_extra), lo), hi);
+    return fill_result(v, speed, tau, r, out, err);
+}
+
+ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
+                     const alloc_request *req, alloc_result *out, ev_err *err)
+{
+    const double speed = req->speed_m_s, demand = req->side_torque_nm;
+    if (!(speed >= 0.0 && isfinite(speed) && isfinite(demand)))
+        return ev_err_set(err, EV_EINVAL, "speed_m_s", "request %.3g m/s, %.3g N m is not valid",
+                          speed, demand);
+    if ((s == ALLOC_CA || s == ALLOC_ICA) && !map)
+        return ev_err_set(err, EV_EINVAL, "map", "CA and ICA need a map");
+    memset(out, 0, sizeof *out);
+    if (demand >= 0.0) {
+        const double t_max = side_max(v, speed, false, 0.0);
+        const double tau = fmin(demand, t_max);
+        out->capped = tau < demand * (1.0 - 1e-12);
+        return allocate_at(v, map, s, speed, tau, 0.0, out, err);
+    }
+    /* Braking: stability (front axle locks first), fade, envelopes, battery. */
+    const double z = fmax(req->decel_m_s2, 0.0) / EV_G_M_S2;
+    const double r_stab = v->front.dt && v->rear.dt
+                              ? fmin(1.0, v->stability_b_over_l + v->stability_h_over_l * z)
+                              : 0.0;
+    const double b_max = side_max(v, speed, true, r_stab);
+    double tau = fmax(regen_fade(v, speed) * demand, -b_max);
+    ev_status st = allocate_at(v, map, s, speed, tau, r_stab, out, err);
+    if (st == EV_OK && -out->power_elec_w > req->charge_power_max_w) {
+        double a = 0.0, b = 1.0; /* the largest share of tau the battery can take */
+        const double r = out->r;
+        for (int it = 0; it < 60; it++) {
+            const double m = 0.5 * (a + b);
+            alloc_result t;
+            if (fill_result(v, speed, m * tau, r, &t, NULL) == EV_OK &&
+                -t.power_elec_w <= req->charge_power_max_w)
+                a = m;
+            else
+                b = m;
+        }
+        tau *= a;
+        st = fill_result(v, speed, tau, r, out, err);
+        out->regen_limited = true;
+    }
+    out->friction_nm = demand - out->delivered_nm;
+    return st;
+}

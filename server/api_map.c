@@ -1,0 +1,175 @@
+/*
+ * api_map.c - allocation maps as JSON (DESIGN.md: `evtorque map`), in edge units (km/h, N·m of
+ * side torque = the sum of the wheel torques on one side, W per side).
+ * Thread-safety: reentrant.
+ */
+#include "api_map.h"
+
+#include <math.h>
+#include <nettle/sha2.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "api_model.h"
+#include "version.h"
+
+int api_alloc_init(const api_spec *s, api_alloc *out, api_error *err)
+{
+    memset(out, 0, sizeof *out);
+    const api_axle *axles[2] = {&s->front, &s->rear};
+    static const char *const paths[2] = {"/front", "/rear"};
+    for (int k = 0; k < 2; k++) {
+        if (api_axle_drivetrains(axles[k]) == 0)
+            continue;
+        out->dt[k] = api_dt_create(s, axles[k], paths[k], err);
+        if (!out->dt[k]) {
+            api_alloc_cleanup(out);
+            return -1;
+        }
+    }
+    if (!out->dt[0] && !out->dt[1])
+        return api_fail(err, 422, "no_drivetrain", "/front/layout",
+                        "the vehicle has no drivetrain: front and rear layouts are both \"none\"");
+    const api_vehicle *v = &s->vehicle;
+    out->vehicle = (alloc_vehicle){
+        .front = {out->dt[0], s->front.layout == API_LAYOUT_AXLE},
+        .rear = {out->dt[1], s->rear.layout == API_LAYOUT_AXLE},
+        .front_ratio_min = s->options.front_ratio_min,
+        .regen_full_m_s = ev_kmh_to_m_s(s->options.regen_full_kmh),
+        .regen_min_m_s = ev_kmh_to_m_s(s->options.regen_min_kmh),
+        .stability_b_over_l = (v->wheelbase_m - v->cg_to_front_m) / v->wheelbase_m,
+        .stability_h_over_l = v->cg_height_m / v->wheelbase_m};
+    return 0;
+}
+
+void api_alloc_cleanup(api_alloc *a)
+{
+    dt_model_free(a->dt[0]);
+    dt_model_free(a->dt[1]);
+    a->dt[0] = a->dt[1] = NULL;
+}
+
+void api_map_key(const api_spec *s, char key_out[65])
+{
+    const cJSON *n = s->normalized;
+    cJSON *k = cJSON_CreateObject();
+    cJSON_AddItemToObject(k, "front", cJSON_Duplicate(cJSON_GetObjectItemCaseSensitive(n, "front"), 1));
+    cJSON_AddItemToObject(k, "rear", cJSON_Duplicate(cJSON_GetObjectItemCaseSensitive(n, "rear"), 1));
+    cJSON_AddNumberToObject(k, "wheel_radius_m", s->vehicle.wheel_radius_m);
+    cJSON_AddNumberToObject(k, "wheelbase_m", s->vehicle.wheelbase_m);
+    cJSON_AddNumberToObject(k, "cg_to_front_m", s->vehicle.cg_to_front_m);
+    cJSON_AddNumberToObject(k, "cg_height_m", s->vehicle.cg_height_m);
+    cJSON_AddNumberToObject(k, "battery_voltage_v", api_battery_nominal_voltage_v(&s->battery));
+    cJSON_AddNumberToObject(k, "front_ratio_min", s->options.front_ratio_min);
+    cJSON_AddNumberToObject(k, "n_speed", API_MAP_N_SPEED);
+    cJSON_AddNumberToObject(k, "n_torque", API_MAP_N_TORQUE);
+    cJSON_AddStringToObject(k, "model_version", EVTORQUE_MODEL_VERSION);
+    char *text = cJSON_PrintUnformatted(k);
+    cJSON_Delete(k);
+    struct sha256_ctx ctx;
+    uint8_t digest[SHA256_DIGEST_SIZE];
+    sha256_init(&ctx);
+    if (text)
+        sha256_update(&ctx, strlen(text), (const uint8_t *)text);
+    sha256_digest(&ctx, sizeof digest, digest);
+    cJSON_free(text);
+    for (size_t i = 0; i < sizeof digest; i++)
+        snprintf(key_out + 2 * i, 3, "%02x", digest[i]);
+}
+
+static const char *regime_name(int r)
+{
+    static const char *const names[] = {"switch", "sa_always", "ed_always", "no_drive"};
+    return r >= 0 && r < 4 ? names[r] : "unknown";
+}
+
+static cJSON *numbers(const double *v, size_t n, double scale)
+{
+    cJSON *a = cJSON_CreateArray();
+    for (size_t i = 0; i < n; i++)
+        cJSON_AddItemToArray(a, isnan(v[i]) ? cJSON_CreateNull() : cJSON_CreateNumber(v[i] * scale));
+    return a;
+}
+
+static cJSON *loss_or_null(const alloc_vehicle *v, double speed, double tau, double r)
+{
+    double l;
+    if (isnan(r) || alloc_side_loss(v, speed, tau, r, &l, NULL) != EV_OK)
+        return cJSON_CreateNull();
+    return cJSON_CreateNumber(l);
+}
+
+/* One half of the map (traction or braking) with r and the side losses. */
+static cJSON *map_half(const alloc_vehicle *v, const alloc_map *m, bool braking)
+{
+    cJSON *o = cJSON_CreateObject();
+    const double *ax = braking ? m->braking_nm : m->traction_nm;
+    const double *r = braking ? m->r_braking : m->r_traction;
+    cJSON_AddItemToObject(o, "speed_kmh", numbers(m->speed_m_s, m->n_speed, 3.6));
+    cJSON_AddItemToObject(o, "side_torque_nm", numbers(ax, m->n_torque, 1.0));
+    cJSON *rr = cJSON_AddArrayToObject(o, "r"), *loss = cJSON_AddObjectToObject(o, "side_loss_w");
+    cJSON *ed = cJSON_AddArrayToObject(loss, "ED"), *sa = cJSON_AddArrayToObject(loss, "SA"),
+          *ica = cJSON_AddArrayToObject(loss, "ICA");
+    for (size_t i = 0; i < m->n_speed; i++) {
+        cJSON *row_r = cJSON_CreateArray(), *row_ed = cJSON_CreateArray(),
+              *row_sa = cJSON_CreateArray(), *row_ica = cJSON_CreateArray();
+        const double s = m->speed_m_s[i];
+        for (size_t j = 0; j < m->n_torque; j++) {
+            const double rij = r[i * m->n_torque + j], t = ax[j];
+            cJSON_AddItemToArray(row_r, isnan(rij) ? cJSON_CreateNull() : cJSON_CreateNumber(rij));
+            cJSON_AddItemToArray(row_ed, loss_or_null(v, s, t, isnan(rij) ? (double)NAN : 0.5));
+            cJSON_AddItemToArray(row_sa, loss_or_null(v, s, t, isnan(rij) ? (double)NAN : 1.0));
+            cJSON_AddItemToArray(row_ica, loss_or_null(v, s, t, rij));
+        }
+        cJSON_AddItemToArray(rr, row_r);
+        cJSON_AddItemToArray(ed, row_ed);
+        cJSON_AddItemToArray(sa, row_sa);
+        cJSON_AddItemToArray(ica, row_ica);
+    }
+    return o;
+}
+
+static cJSON *tau_sw_json(const alloc_map *m, bool braking)
+{
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddItemToObject(o, "speed_kmh", numbers(m->speed_m_s, m->n_speed, 3.6));
+    cJSON_AddItemToObject(o, "side_torque_nm",
+                          numbers(braking ? m->tau_sw_braking_nm : m->tau_sw_traction_nm,
+                                  m->n_speed, 1.0));
+    cJSON *reg = cJSON_AddArrayToObject(o, "regime");
+    const int *rg = braking ? m->regime_braking : m->regime_traction;
+    for (size_t i = 0; i < m->n_speed; i++)
+        cJSON_AddItemToArray(reg, cJSON_CreateString(regime_name(rg[i])));
+    return o;
+}
+
+cJSON *api_map_run(const api_spec *s, api_error *err)
+{
+    api_alloc a;
+    if (api_alloc_init(s, &a, err))
+        return NULL;
+    ev_err e;
+    alloc_map *m = alloc_map_create(&a.vehicle, API_MAP_N_SPEED, API_MAP_N_TORQUE, &e);
+    if (!m) {
+        api_alloc_cleanup(&a);
+        api_fail_core(err, "", &e);
+        return NULL;
+    }
+    cJSON *out = cJSON_CreateObject();
+    char key[65];
+    api_map_key(s, key);
+    cJSON_AddStringToObject(out, "key", key);
+    const bool single = !a.dt[0] || !a.dt[1];
+    cJSON_AddBoolToObject(out, "single_axle", single);
+    if (single)
+        cJSON_AddStringToObject(out, "note", "one driven axle: r is fixed, every strategy is the same");
+    cJSON_AddItemToObject(out, "tau_sw", tau_sw_json(m, false));
+    cJSON *tr = map_half(&a.vehicle, m, false), *br = map_half(&a.vehicle, m, true);
+    cJSON_AddItemToObject(br, "tau_sw", tau_sw_json(m, true));
+    cJSON_AddItemToObject(out, "traction", tr);
+    cJSON_AddItemToObject(out, "braking", br);
+    cJSON_AddItemToObject(out, "spec", cJSON_Duplicate(s->normalized, 1));
+    alloc_map_free(m);
+    api_alloc_cleanup(&a);
+    return out;
+}

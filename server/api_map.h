@@ -1,0 +1,37 @@
+/*
+ * api_map.h - `evtorque map` / POST /api/v1/maps: the switching torque tau_sw(V) and the I-CA
+ * maps r*(V, tau_side) for traction and braking, with the side loss under ED, SA and the
+ * optimum at every grid point; and the building blocks the simulation shares (the allocation
+ * vehicle of a spec, the map's content key).
+ * Thread-safety: reentrant.
+ */
+#ifndef API_MAP_H
+#define API_MAP_H
+
+#include <cjson/cJSON.h>
+
+#include "alloc.h"
+#include "api_error.h"
+#include "api_spec.h"
+
+#define API_MAP_N_SPEED  41
+#define API_MAP_N_TORQUE 41
+
+/* The drivetrains of a spec as an allocation problem. Owns its dt models. */
+typedef struct api_alloc {
+    dt_model *dt[2]; /* front, rear (NULL: none) */
+    alloc_vehicle vehicle;
+} api_alloc;
+
+int api_alloc_init(const api_spec *s, api_alloc *out, api_error *err);
+void api_alloc_cleanup(api_alloc *a); /* accepts a zeroed or cleaned-up struct */
+
+/* Content key of the maps: SHA-256 (hex) over the canonical JSON of everything that
+ * determines them (normalised axles, wheel radius, battery voltage, allocation options,
+ * grid, model version). Writes 65 bytes. */
+void api_map_key(const api_spec *s, char key_out[65]);
+
+/* Ownership: returns a new cJSON, or NULL with err set. */
+cJSON *api_map_run(const api_spec *s, api_error *err);
+
+#endif
