@@ -282,9 +282,12 @@ alloc_map *alloc_map_create(const alloc_vehicle *v, size_t n_speed, size_t n_tor
     const double t_max = side_max(v, 0.0, false, 0.0), b_max = side_max(v, 0.0, true, 0.0);
     for (size_t i = 0; i < n_speed; i++)
         m->speed_m_s[i] = v_max * (double)i / (double)(n_speed - 1);
+    /* Torque nodes spaced quadratically: dense at the light loads where cycles spend their
+     * time and where the switching torque lies. */
     for (size_t j = 0; j < n_torque; j++) {
-        m->traction_nm[j] = t_max * (double)j / (double)(n_torque - 1);
-        m->braking_nm[j] = -b_max * (double)j / (double)(n_torque - 1);
+        const double u = (double)j / (double)(n_torque - 1);
+        m->traction_nm[j] = t_max * u * u;
+        m->braking_nm[j] = -b_max * u * u;
     }
     for (size_t i = 0; i < n_speed; i++) {
         const double s = m->speed_m_s[i];
@@ -292,11 +295,13 @@ alloc_map *alloc_map_create(const alloc_vehicle *v, size_t n_speed, size_t n_tor
         m->regime_braking[i] = (int)alloc_switching_torque(v, s, true, &m->tau_sw_braking_nm[i]);
         for (size_t j = 0; j < n_torque; j++) {
             double r = 0.5;
-            const double tt = m->traction_nm[j], tb = m->braking_nm[j];
+            /* At zero torque r means nothing: take its limit at a vanishing torque. */
+            const double tt = j ? m->traction_nm[j] : 1e-3 * m->traction_nm[1];
+            const double tb = j ? m->braking_nm[j] : 1e-3 * m->braking_nm[1];
             m->r_traction[i * n_torque + j] =
-                j == 0 ? 0.5 : alloc_optimum(v, s, tt, 0.0, &r, NULL, NULL) == EV_OK ? r : (double)NAN;
+                alloc_optimum(v, s, tt, 0.0, &r, NULL, NULL) == EV_OK ? r : (double)NAN;
             m->r_braking[i * n_torque + j] =
-                j == 0 ? 0.5 : alloc_optimum(v, s, tb, 0.0, &r, NULL, NULL) == EV_OK ? r : (double)NAN;
+                alloc_optimum(v, s, tb, 0.0, &r, NULL, NULL) == EV_OK ? r : (double)NAN;
         }
     }
     return m;
@@ -316,10 +321,11 @@ double alloc_map_r(const alloc_map *m, double speed_m_s, double tau_nm)
     if (speed_m_s < 0.0 || speed_m_s > v_end || fabs(tau_nm) > fabs(t_end))
         return NAN;
     const double fi = speed_m_s / v_end * (double)(m->n_speed - 1);
-    const double fj = fabs(tau_nm) / fabs(t_end) * (double)(m->n_torque - 1);
+    const double fj = sqrt(fabs(tau_nm) / fabs(t_end)) * (double)(m->n_torque - 1);
     const size_t i = (size_t)fmin(floor(fi), (double)(m->n_speed - 2));
     const size_t j = (size_t)fmin(floor(fj), (double)(m->n_torque - 2));
-    const double u = fi - (double)i, w = fj - (double)j;
+    const double u = fi - (double)i;
+    const double w = (fabs(tau_nm) - fabs(ax[j])) / (fabs(ax[j + 1]) - fabs(ax[j]));
     const double c[4] = {r[i * m->n_torque + j], r[i * m->n_torque + j + 1],
                          r[(i + 1) * m->n_torque + j], r[(i + 1) * m->n_torque + j + 1]};
     const double wt[4] = {(1 - u) * (1 - w), (1 - u) * w, u * (1 - w), u * w};
@@ -418,9 +424,8 @@ static double regen_fade(const alloc_vehicle *v, double speed)
     return (speed - v->regen_min_m_s) / (v->regen_full_m_s - v->regen_min_m_s);
 }
 
-static ev_status allocate_at(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
-                             double speed, double tau, double lo_extra, alloc_result *out,
-                             ev_err *err)
+ev_status alloc_split(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
+                      double speed, double tau, double lo_extra, alloc_result *out, ev_err *err)
 {
     double lo = 0.5, hi = 0.5;
     if (tau != 0.0 && !r_interval(v, speed, tau, lo_extra, &lo, &hi))
@@ -444,7 +449,7 @@ ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strateg
         const double t_max = side_max(v, speed, false, 0.0);
         const double tau = fmin(demand, t_max);
         out->capped = tau < demand * (1.0 - 1e-12);
-        return allocate_at(v, map, s, speed, tau, 0.0, out, err);
+        return alloc_split(v, map, s, speed, tau, 0.0, out, err);
     }
     /* Braking: stability (front axle locks first), fade, envelopes, battery. */
     const double z = fmax(req->decel_m_s2, 0.0) / EV_G_M_S2;
@@ -453,7 +458,7 @@ ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strateg
                               : 0.0;
     const double b_max = side_max(v, speed, true, r_stab);
     double tau = fmax(regen_fade(v, speed) * demand, -b_max);
-    ev_status st = allocate_at(v, map, s, speed, tau, r_stab, out, err);
+    ev_status st = alloc_split(v, map, s, speed, tau, r_stab, out, err);
     if (st == EV_OK && -out->power_elec_w > req->charge_power_max_w) {
         double a = 0.0, b = 1.0; /* the largest share of tau the battery can take */
         const double r = out->r;

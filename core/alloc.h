@@ -52,8 +52,9 @@ typedef enum alloc_regime {
 typedef struct alloc_map {
     size_t n_speed, n_torque;
     double *speed_m_s;          /* [n_speed], 0 .. top speed */
-    double *traction_nm;        /* [n_torque], 0 .. largest side torque at standstill */
-    double *braking_nm;         /* [n_torque], 0 .. -largest side braking torque */
+    double *traction_nm;        /* [n_torque], 0 .. largest side torque at standstill, spaced
+                                   quadratically (node j at t_max (j / (n - 1))^2) */
+    double *braking_nm;         /* [n_torque], 0 .. -largest side braking torque, likewise */
     double *r_traction;         /* [n_speed * n_torque] */
     double *r_braking;
     double *tau_sw_traction_nm; /* [n_speed], NaN without a root */
@@ -111,6 +112,12 @@ void alloc_map_free(alloc_map *m); /* accepts NULL */
 /* Online lookups: r* by bilinear interpolation (NaN outside the map), and the CA choice. */
 double alloc_map_r(const alloc_map *m, double speed_m_s, double tau_nm);
 bool alloc_map_ca_single_axle(const alloc_map *m, double speed_m_s, double tau_nm);
+
+/* Split a side torque tau that the drivetrains can deliver with a strategy, r clamped into its
+ * feasible interval (lower bound raised to lo_extra): no fade, no battery limit. EV_ERANGE if
+ * tau is beyond the envelopes. */
+ev_status alloc_split(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
+                      double speed, double tau, double lo_extra, alloc_result *out, ev_err *err);
 
 /* Allocate one side's demand with a strategy; map is needed for CA and ICA. Traction beyond
  * the envelopes is capped (result says so); braking is regenerative up to the envelopes, the

@@ -91,12 +91,20 @@ static cJSON *numbers(const double *v, size_t n, double scale)
     return a;
 }
 
-static cJSON *loss_or_null(const alloc_vehicle *v, double speed, double tau, double r)
+/* Side loss of a strategy at a node (ED and SA with r clamped into its feasible interval). */
+static cJSON *loss_or_null(const alloc_vehicle *v, double speed, double tau, alloc_strategy s,
+                           double r_node)
 {
     double l;
-    if (isnan(r) || alloc_side_loss(v, speed, tau, r, &l, NULL) != EV_OK)
+    alloc_result res;
+    if (isnan(r_node))
         return cJSON_CreateNull();
-    return cJSON_CreateNumber(l);
+    if (s == ALLOC_ICA)
+        return alloc_side_loss(v, speed, tau, r_node, &l, NULL) == EV_OK ? cJSON_CreateNumber(l)
+                                                                         : cJSON_CreateNull();
+    return alloc_split(v, NULL, s, speed, tau, 0.0, &res, NULL) == EV_OK
+               ? cJSON_CreateNumber(res.loss_w)
+               : cJSON_CreateNull();
 }
 
 /* One half of the map (traction or braking) with r and the side losses. */
@@ -117,9 +125,9 @@ static cJSON *map_half(const alloc_vehicle *v, const alloc_map *m, bool braking)
         for (size_t j = 0; j < m->n_torque; j++) {
             const double rij = r[i * m->n_torque + j], t = ax[j];
             cJSON_AddItemToArray(row_r, isnan(rij) ? cJSON_CreateNull() : cJSON_CreateNumber(rij));
-            cJSON_AddItemToArray(row_ed, loss_or_null(v, s, t, isnan(rij) ? (double)NAN : 0.5));
-            cJSON_AddItemToArray(row_sa, loss_or_null(v, s, t, isnan(rij) ? (double)NAN : 1.0));
-            cJSON_AddItemToArray(row_ica, loss_or_null(v, s, t, rij));
+            cJSON_AddItemToArray(row_ed, loss_or_null(v, s, t, ALLOC_ED, rij));
+            cJSON_AddItemToArray(row_sa, loss_or_null(v, s, t, ALLOC_SA, rij));
+            cJSON_AddItemToArray(row_ica, loss_or_null(v, s, t, ALLOC_ICA, rij));
         }
         cJSON_AddItemToArray(rr, row_r);
         cJSON_AddItemToArray(ed, row_ed);

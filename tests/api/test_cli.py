@@ -145,6 +145,29 @@ check(ok, "efficiencies in (0, 1]")
 rc, _, err = run(["losses", spec_file({"preset": "quad-suv", "front": {"layout": "none"}, "rear": {"layout": "none"}})])
 check(rc == 2 and "no_drivetrain" in err, "no drivetrain at all is refused")
 
+# map: the contract's shape, the key, switching torques and a single-axle car
+mp = run_json(["map", spec_file({"preset": "quad-suv"})])
+check(len(mp["key"]) == 64 and all(c in "0123456789abcdef" for c in mp["key"]), "map key is SHA-256 hex")
+for half in ("traction", "braking"):
+    h = mp[half]
+    check(len(h["r"]) == len(h["speed_kmh"]) and len(h["r"][0]) == len(h["side_torque_nm"]), half + " grid")
+    check(set(h["side_loss_w"]) == {"ED", "SA", "ICA"}, half + " losses")
+    worse = [1 for i in range(len(h["r"])) for j in range(len(h["r"][0]))
+             if h["r"][i][j] is not None and h["side_loss_w"]["ICA"][i][j] > min(
+                 h["side_loss_w"]["ED"][i][j], h["side_loss_w"]["SA"][i][j]) * (1 + 1e-9) + 1e-9]
+    check(not worse, half + ": the optimum never loses more than ED or SA at a node")
+ts = mp["tau_sw"]
+check(len(ts["side_torque_nm"]) == len(ts["speed_kmh"]) == len(ts["regime"]), "tau_sw arrays")
+check(all((t is None) == (g != "switch") for t, g in zip(ts["side_torque_nm"], ts["regime"])),
+      "tau_sw is null exactly where there is no root")
+check(ts["regime"][5] == "switch", "the PMSM SUV switches (its idle discount)")
+again = run_json(["map", spec_file({"preset": "quad-suv"})])
+check(again["key"] == mp["key"], "the key is deterministic")
+other = run_json(["map", spec_file({"preset": "quad-suv", "options": {"front_ratio_min": 0.3}})])
+check(other["key"] != mp["key"], "the key changes with the inputs")
+one = run_json(["map", spec_file({"preset": "quad-suv", "front": {"layout": "none"}})])
+check(one["single_axle"] is True and "note" in one, "a single-axle car says so")
+
 # errors: exit 2, one JSON object on stderr naming the path
 rc, out, err = run(["perf", spec_file({"preset": "quad-suv", "vehicle": {"mass_kg": -5}})])
 check(rc == 2 and out == "", "bad spec exit 2, nothing on stdout")
@@ -158,7 +181,7 @@ rc, _, _ = run(["frobnicate"])
 check(rc == 2, "unknown command exit 2")
 rc, _, _ = run([])
 check(rc == 2, "no command exit 2")
-for cmd in ("perf", "losses", "cycles", "presets", "schema"):
+for cmd in ("perf", "losses", "map", "cycles", "presets", "schema"):
     rc, out, _ = run([cmd, "--help"])
     check(rc == 0 and "usage: evtorque " + cmd in out, "%s --help" % cmd)
 rc, out, _ = run(["--help"])

@@ -3,6 +3,8 @@
  * on the quad-suv preset. Prints figures; asserts nothing.
  */
 #include "api_spec.h"
+#include "alloc.h"
+#include "api_map.h"
 #include "dt.h"
 #include "veh.h"
 
@@ -71,6 +73,61 @@ static double bench_drivetrains(void)
     return sink;
 }
 
+/* Time to build the allocation maps of a spec (drivetrain models built beforehand). */
+static double map_build_ms(const char *json, double *lookup_ns, double *sink)
+{
+    api_spec s;
+    api_error err;
+    if (api_spec_parse(json, strlen(json), &s, &err))
+        return -1.0;
+    api_alloc a;
+    if (api_alloc_init(&s, &a, &err)) {
+        api_spec_free(&s);
+        return -1.0;
+    }
+    const int reps = 5;
+    double t0 = now_s();
+    alloc_map *m = NULL;
+    for (int k = 0; k < reps; k++) {
+        alloc_map_free(m);
+        m = alloc_map_create(&a.vehicle, API_MAP_N_SPEED, API_MAP_N_TORQUE, NULL);
+    }
+    const double build = (now_s() - t0) / reps;
+    const long n = 10000000;
+    const double v_end = m->speed_m_s[m->n_speed - 1], t_end = m->traction_nm[m->n_torque - 1];
+    t0 = now_s();
+    for (long i = 0; i < n; i++)
+        *sink += alloc_map_r(m, v_end * (double)(i % 997) / 997.0, t_end * (double)(i % 1009) / 1009.0);
+    *lookup_ns = (now_s() - t0) / (double)n * 1e9;
+    alloc_map_free(m);
+    api_alloc_cleanup(&a);
+    api_spec_free(&s);
+    return build * 1e3;
+}
+
+static double bench_maps(void)
+{
+    static const char *const poly =
+        "{\"model\": \"polynomial\", \"terms\": [[0, 0, 150], [1, 0, 0.3], [2, 0, 1e-4], [0, 2, 0.02], [1, 2, 1e-5]], "
+        "\"idle_terms\": [[1, 0.1], [2, 5e-5]]}";
+    char q_poly[1024], m_poly[1024];
+    snprintf(q_poly, sizeof q_poly, "{\"preset\": \"quad-suv\", \"front\": {\"drivetrain\": {\"motor\": "
+             "{\"losses\": %s}}}, \"rear\": {\"drivetrain\": {\"motor\": {\"losses\": %s}}}}", poly, poly);
+    snprintf(m_poly, sizeof m_poly, "{\"preset\": \"model3-awd\", \"front\": {\"drivetrain\": {\"motor\": "
+             "{\"losses\": %s}}}, \"rear\": {\"drivetrain\": {\"motor\": {\"losses\": %s}}}}", poly, poly);
+    double sink = 0.0, ns_a, ns_b;
+    const double qa = map_build_ms("{\"preset\": \"quad-suv\"}", &ns_a, &sink);
+    const double ma = map_build_ms("{\"preset\": \"model3-awd\"}", &ns_b, &sink);
+    printf("allocation maps %dx%d, presets as shipped (physical, tabulated): quad-suv %.1f ms + "
+           "model3-awd %.1f ms = %.1f ms\n", API_MAP_N_SPEED, API_MAP_N_TORQUE, qa, ma, qa + ma);
+    const double qp = map_build_ms(q_poly, &ns_a, &sink);
+    const double mp = map_build_ms(m_poly, &ns_b, &sink);
+    printf("allocation maps, both presets with polynomial motor losses: %.1f ms + %.1f ms = %.1f ms\n",
+           qp, mp, qp + mp);
+    printf("I-CA online lookup (bilinear r*): %.1f ns\n", 0.5 * (ns_a + ns_b));
+    return sink;
+}
+
 int main(void)
 {
     api_spec spec;
@@ -107,6 +164,7 @@ int main(void)
     printf("0-100 km/h computation: %.1f us (%d runs, adhesion-limited start)\n",
            (t1 - t0) / n_acc * 1e6, n_acc);
     sink += bench_drivetrains();
+    sink += bench_maps();
     api_spec_free(&spec);
     return sink > 0.0 ? 0 : 1;
 }

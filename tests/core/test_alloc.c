@@ -1,0 +1,220 @@
+/*
+ * test_alloc.c - torque distribution (MODEL.md 4, thesis 3.2) against the closed forms of the
+ * switching torque, Jensen's ED optimum for convex identical drivetrains, a brute-force search
+ * in r, single-axle cars, braking rules and capped demands.
+ */
+#include "alloc.h"
+#include "check.h"
+
+static const double R_W = 0.36;
+
+/* Ideal chain (ratio 1, lossless gearbox and inverter): the wheel sees the polynomial. */
+static dt_model *poly_dt(const double (*terms)[3], size_t n, const double (*idle)[2], size_t n_idle)
+{
+    dt_spec s = {.motor = {.tech = MOT_PMSM, .ratings = {600, 80000, 1500 * 2 * EV_PI / 60, 300, 40000, 1.0},
+                           .kind = MOT_LOSS_POLYNOMIAL, .dc_voltage_v = 356.16},
+                 .inverter = {.model = INV_IDEAL},
+                 .gearbox = {1.0, 1.0, 0.0, 0.0, false, 0.0},
+                 .wheel_radius_m = R_W};
+    s.motor.poly.n = n;
+    for (size_t k = 0; k < n; k++) {
+        s.motor.poly.i[k] = (int)terms[k][0];
+        s.motor.poly.j[k] = (int)terms[k][1];
+        s.motor.poly.k[k] = terms[k][2];
+    }
+    s.motor.poly.n_idle = n_idle;
+    for (size_t k = 0; k < n_idle; k++) {
+        s.motor.poly.idle_i[k] = (int)idle[k][0];
+        s.motor.poly.idle_k[k] = idle[k][1];
+    }
+    return dt_model_create(&s, NULL);
+}
+
+static alloc_vehicle pair(const dt_model *f, const dt_model *r)
+{
+    return (alloc_vehicle){.front = {f, false}, .rear = {r, false}, .front_ratio_min = 0.5,
+                           .regen_full_m_s = 10 / 3.6, .regen_min_m_s = 3 / 3.6,
+                           .stability_b_over_l = 1.36 / 2.66, .stability_h_over_l = 0.6 / 2.66};
+}
+
+static void cubic_loss_switches_at_minus_2_a2_over_3_a3(void)
+{
+    static const double cubic[][3] = {{0, 0, 200}, {1, 0, 0.2}, {0, 1, 0.5}, {0, 2, -1e-3}, {0, 3, 2e-6}};
+    dt_model *d = poly_dt(cubic, 5, NULL, 0);
+    const alloc_vehicle v = pair(d, d);
+    for (double s = 2.0; s < 40.0; s += 3.7) {
+        double tau;
+        CHECK(alloc_switching_torque(&v, s, false, &tau) == ALLOC_SWITCH);
+        CHECK_NEAR_REL(tau, 2e-3 / (3 * 2e-6), 1e-8); /* 333.33 N m */
+    }
+    dt_model_free(d);
+}
+
+static void idle_discount_switches_at_sqrt_2_dp0_over_a2(void)
+{
+    static const double quad[][3] = {{0, 0, 300}, {1, 0, 1.0}, {0, 2, 0.01}};
+    static const double idle[][2] = {{0, 50}, {1, 0.2}};
+    dt_model *d = poly_dt(quad, 3, idle, 2);
+    const alloc_vehicle v = pair(d, d);
+    for (double s = 2.0; s < 40.0; s += 3.7) {
+        const double w = s / R_W, dp0 = (300 + w) - (50 + 0.2 * w);
+        double tau;
+        CHECK(alloc_switching_torque(&v, s, false, &tau) == ALLOC_SWITCH);
+        CHECK_NEAR_REL(tau, sqrt(2 * dp0 / 0.01), 1e-8);
+        /* SA below, ED above, in the map's optimum too */
+        double r;
+        CHECK(alloc_optimum(&v, s, 0.9 * tau, 0.0, &r, NULL, NULL) == EV_OK && r == 1.0);
+        CHECK(alloc_optimum(&v, s, 1.1 * tau, 0.0, &r, NULL, NULL) == EV_OK);
+        CHECK_NEAR_ABS(r, 0.5, 1e-5);
+    }
+    dt_model_free(d);
+}
+
+static void convex_identical_drivetrains_split_evenly_everywhere(void)
+{
+    static const double quad[][3] = {{0, 0, 300}, {1, 0, 1.0}, {0, 2, 0.01}};
+    dt_model *d = poly_dt(quad, 3, NULL, 0);
+    const alloc_vehicle v = pair(d, d);
+    alloc_map *m = alloc_map_create(&v, 21, 21, NULL);
+    int off = 0, switched = 0, cells = 0;
+    for (size_t i = 0; i < m->n_speed; i++) {
+        CHECK(m->regime_traction[i] == ALLOC_ED_ALWAYS || m->regime_traction[i] == ALLOC_NO_DRIVE);
+        CHECK(isnan(m->tau_sw_traction_nm[i]));
+        for (size_t j = 1; j < m->n_torque; j++) {
+            const double r = m->r_traction[i * m->n_torque + j];
+            if (isnan(r))
+                continue;
+            cells++;
+            off += fabs(r - 0.5) > 1e-5;
+            switched += alloc_map_ca_single_axle(m, m->speed_m_s[i], m->traction_nm[j]);
+        }
+    }
+    CHECK(cells > 300 && off == 0 && switched == 0);
+    alloc_result res;
+    const alloc_request req = {20.0, 400.0, 0.0, HUGE_VAL};
+    CHECK(alloc_side(&v, m, ALLOC_CA, &req, &res, NULL) == EV_OK && res.r == 0.5);
+    alloc_map_free(m);
+    dt_model_free(d);
+}
+
+/* PMSM-like drivetrains with a real idle loss and a table-free physical model. */
+static dt_model *physical_dt(mot_tech tech)
+{
+    const dt_spec s = {.motor = {.tech = tech, .ratings = {200, 80000, (tech == MOT_IM ? 15000 : 16000) * 2 * EV_PI / 60, 100, 40000, 1.0},
+                                 .kind = MOT_LOSS_PHYSICAL, .dc_voltage_v = 356.16},
+                       .inverter = {INV_IGBT, 0.8, 0.001, 0.9, 0.0008, 0.040, 0.008, 400, 450, 10000, 30, 0},
+                       .gearbox = {10.5, 0.98, 0.04, 3.5e-5, false, 0.005},
+                       .wheel_radius_m = R_W};
+    return dt_model_create(&s, NULL);
+}
+
+static void map_matches_a_brute_force_search_in_r(void)
+{
+    dt_model *pm = physical_dt(MOT_PMSM), *im = physical_dt(MOT_IM);
+    const alloc_vehicle cars[2] = {pair(pm, pm), pair(im, pm)};
+    for (int c = 0; c < 2; c++) {
+        alloc_map *m = alloc_map_create(&cars[c], 21, 21, NULL);
+        double worst = 0.0;
+        int n = 0;
+        for (size_t i = 1; i < m->n_speed; i++)
+            for (size_t j = 1; j < m->n_torque; j++)
+                for (int b = 0; b < 2; b++) {
+                    const double tau = b ? m->braking_nm[j] : m->traction_nm[j];
+                    const double r = (b ? m->r_braking : m->r_traction)[i * m->n_torque + j];
+                    if (isnan(r))
+                        continue;
+                    double best = HUGE_VAL, l;
+                    for (int k = 0; k <= 1000; k++) { /* r from 0.5 to 1 in steps of 0.0005 */
+                        if (alloc_side_loss(&cars[c], m->speed_m_s[i], tau, 0.5 + 0.0005 * k, &l, NULL) == EV_OK)
+                            best = fmin(best, l);
+                    }
+                    CHECK(alloc_side_loss(&cars[c], m->speed_m_s[i], tau, r, &l, NULL) == EV_OK);
+                    if (isfinite(best)) {
+                        worst = fmax(worst, (l - best) / best);
+                        n++;
+                    }
+                }
+        printf("  car %d: %d map cells, worst excess over brute force %.2e\n", c, n, worst);
+        CHECK(n > 400 && worst <= 1e-3);
+        alloc_map_free(m);
+    }
+    dt_model_free(pm);
+    dt_model_free(im);
+}
+
+static void a_single_axle_car_has_one_strategy(void)
+{
+    dt_model *pm = physical_dt(MOT_PMSM);
+    const alloc_vehicle v = {.front = {NULL, false}, .rear = {pm, true}, .front_ratio_min = 0.5,
+                             .regen_full_m_s = 10 / 3.6, .regen_min_m_s = 3 / 3.6,
+                             .stability_b_over_l = 0.5, .stability_h_over_l = 0.2};
+    alloc_map *m = alloc_map_create(&v, 11, 11, NULL);
+    const alloc_request req = {15.0, 600.0, 0.0, HUGE_VAL};
+    double loss[5];
+    for (int s = ALLOC_ED; s <= ALLOC_OPT; s++) {
+        alloc_result r;
+        CHECK(alloc_side(&v, m, (alloc_strategy)s, &req, &r, NULL) == EV_OK);
+        CHECK(r.r == 0.0 && r.front_nm == 0.0 && r.rear_nm == 600.0);
+        loss[s] = r.loss_w;
+    }
+    CHECK(loss[0] == loss[1] && loss[1] == loss[2] && loss[2] == loss[3] && loss[3] == loss[4]);
+    CHECK(m->regime_traction[3] == ALLOC_NO_DRIVE);
+    alloc_map_free(m);
+    dt_model_free(pm);
+}
+
+static void braking_respects_stability_envelopes_battery_and_fade(void)
+{
+    dt_model *pm = physical_dt(MOT_PMSM);
+    const alloc_vehicle v = pair(pm, pm);
+    alloc_map *m = alloc_map_create(&v, 21, 21, NULL);
+    const double decel = 4.0, r_stab = 1.36 / 2.66 + 0.6 / 2.66 * decel / EV_G_M_S2;
+    for (int s = ALLOC_ED; s <= ALLOC_OPT; s++) {
+        alloc_result r;
+        const alloc_request req = {20.0, -1500.0, decel, HUGE_VAL};
+        CHECK(alloc_side(&v, m, (alloc_strategy)s, &req, &r, NULL) == EV_OK);
+        CHECK(r.r >= r_stab - 1e-12); /* front axle locks first */
+        CHECK(-r.front_nm <= dt_wheel_torque_min_nm(pm, 20.0) * (1 + 1e-9));
+        CHECK(-r.rear_nm <= dt_wheel_torque_min_nm(pm, 20.0) * (1 + 1e-9));
+        CHECK_NEAR_ABS(r.delivered_nm + r.friction_nm, -1500.0, 1e-9);
+        CHECK(r.power_elec_w < 0.0);
+        const alloc_request lim = {20.0, -1500.0, decel, 5000.0};
+        CHECK(alloc_side(&v, m, (alloc_strategy)s, &lim, &r, NULL) == EV_OK);
+        CHECK(r.regen_limited && -r.power_elec_w <= 5000.0 * (1 + 1e-9));
+        CHECK(-r.power_elec_w > 4900.0 && r.friction_nm < 0.0);
+    }
+    alloc_result r;
+    const alloc_request slow = {2.0 / 3.6, -800.0, 2.0, HUGE_VAL}, mid = {6.5 / 3.6, -800.0, 2.0, HUGE_VAL};
+    CHECK(alloc_side(&v, m, ALLOC_ED, &slow, &r, NULL) == EV_OK);
+    CHECK(r.delivered_nm == 0.0 && r.friction_nm == -800.0); /* no regen below 3 km/h */
+    CHECK(alloc_side(&v, m, ALLOC_ED, &mid, &r, NULL) == EV_OK);
+    CHECK_NEAR_REL(r.delivered_nm, -800.0 * (6.5 - 3.0) / 7.0, 1e-9); /* faded in between */
+    alloc_map_free(m);
+    dt_model_free(pm);
+}
+
+static void traction_beyond_the_envelopes_is_capped(void)
+{
+    dt_model *pm = physical_dt(MOT_PMSM);
+    const alloc_vehicle v = pair(pm, pm);
+    const double t_max = alloc_side_torque_max_nm(&v, 10.0);
+    CHECK_NEAR_REL(t_max, 2 * dt_wheel_torque_max_nm(pm, 10.0), 1e-12);
+    alloc_result r;
+    const alloc_request req = {10.0, 2 * t_max, 0.0, HUGE_VAL};
+    CHECK(alloc_side(&v, NULL, ALLOC_OPT, &req, &r, NULL) == EV_OK);
+    CHECK(r.capped && r.delivered_nm == t_max);
+    CHECK(alloc_side(&v, NULL, ALLOC_CA, &req, &r, NULL) == EV_EINVAL); /* CA needs its map */
+    dt_model_free(pm);
+}
+
+int main(void)
+{
+    cubic_loss_switches_at_minus_2_a2_over_3_a3();
+    idle_discount_switches_at_sqrt_2_dp0_over_a2();
+    convex_identical_drivetrains_split_evenly_everywhere();
+    map_matches_a_brute_force_search_in_r();
+    a_single_axle_car_has_one_strategy();
+    braking_respects_stability_envelopes_battery_and_fade();
+    traction_beyond_the_envelopes_is_capped();
+    return CHECK_DONE();
+}
