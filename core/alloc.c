@@ -6,6 +6,7 @@
 #include "alloc.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -310,6 +311,101 @@ alloc_map *alloc_map_create(const alloc_vehicle *v, size_t n_speed, size_t n_tor
 void alloc_map_free(alloc_map *m)
 {
     free(m);
+}
+
+#define MAP_MAGIC   0x4556414du /* "EVAM" */
+#define MAP_VERSION 1u
+
+typedef struct map_header {
+    uint32_t magic, version;
+    uint64_t n_speed, n_torque;
+} map_header;
+
+static size_t map_doubles(size_t ns, size_t nt)
+{
+    return 3 * ns + 2 * nt + 2 * ns * nt;
+}
+
+size_t alloc_map_serialize(const alloc_map *m, void *buf, size_t cap)
+{
+    const size_t nd = map_doubles(m->n_speed, m->n_torque);
+    const size_t need = sizeof(map_header) + nd * sizeof(double) + 2 * m->n_speed * sizeof(int32_t);
+    if (cap < need)
+        return need;
+    const map_header h = {MAP_MAGIC, MAP_VERSION, m->n_speed, m->n_torque};
+    unsigned char *p = buf;
+    memcpy(p, &h, sizeof h);
+    memcpy(p + sizeof h, m->speed_m_s, nd * sizeof(double)); /* arrays are contiguous */
+    int32_t *reg = (int32_t *)(void *)(p + sizeof h + nd * sizeof(double));
+    for (size_t i = 0; i < m->n_speed; i++) {
+        const int32_t a = m->regime_traction[i], b = m->regime_braking[i];
+        memcpy(&reg[i], &a, sizeof a);
+        memcpy(&reg[m->n_speed + i], &b, sizeof b);
+    }
+    return need;
+}
+
+alloc_map *alloc_map_deserialize(const void *buf, size_t len, ev_err *err)
+{
+    map_header h;
+    if (len < sizeof h) {
+        ev_err_set(err, EV_EINVAL, "map", "a stored map of %zu bytes is too short", len);
+        return NULL;
+    }
+    memcpy(&h, buf, sizeof h);
+    if (h.magic != MAP_MAGIC || h.version != MAP_VERSION || h.n_speed < 2 || h.n_torque < 2 ||
+        h.n_speed > 1000 || h.n_torque > 1000) {
+        ev_err_set(err, EV_EINVAL, "map", "not a stored map of this version");
+        return NULL;
+    }
+    const size_t ns = (size_t)h.n_speed, nt = (size_t)h.n_torque, nd = map_doubles(ns, nt);
+    if (len != sizeof h + nd * sizeof(double) + 2 * ns * sizeof(int32_t)) {
+        ev_err_set(err, EV_EINVAL, "map", "a stored map of %zu bytes has the wrong size", len);
+        return NULL;
+    }
+    alloc_map *m = calloc(1, sizeof *m + nd * sizeof(double) + 2 * ns * sizeof(int));
+    if (!m) {
+        ev_err_set(err, EV_ENOMEM, "map", "out of memory");
+        return NULL;
+    }
+    double *d = (double *)(m + 1);
+    const unsigned char *p = buf;
+    memcpy(d, p + sizeof h, nd * sizeof(double));
+    *m = (alloc_map){.n_speed = ns, .n_torque = nt, .speed_m_s = d, .traction_nm = d + ns,
+                     .braking_nm = d + ns + nt};
+    m->r_traction = m->braking_nm + nt;
+    m->r_braking = m->r_traction + ns * nt;
+    m->tau_sw_traction_nm = m->r_braking + ns * nt;
+    m->tau_sw_braking_nm = m->tau_sw_traction_nm + ns;
+    m->regime_traction = (int *)(m->tau_sw_braking_nm + ns);
+    m->regime_braking = m->regime_traction + ns;
+    for (size_t i = 0; i < 2 * ns; i++) {
+        int32_t r;
+        memcpy(&r, p + sizeof h + nd * sizeof(double) + i * sizeof r, sizeof r);
+        if (r < ALLOC_SWITCH || r > ALLOC_NO_DRIVE) {
+            free(m);
+            ev_err_set(err, EV_EINVAL, "map", "a stored map holds an unknown regime %d", (int)r);
+            return NULL;
+        }
+        m->regime_traction[i] = r; /* regime_braking follows regime_traction in memory */
+    }
+    return m;
+}
+
+ev_status alloc_sides_for_yaw(const alloc_vehicle *v, double total_nm, double yaw_nm,
+                              double track_m, double radius_m, double *left_nm_out,
+                              double *right_nm_out, ev_err *err)
+{
+    if (yaw_nm != 0.0 && ((v->front.dt && v->front.shared) || (v->rear.dt && v->rear.shared)))
+        return ev_err_set(err, EV_EINVAL, "yaw_nm", "a yaw moment of %.0f N m needs independent "
+                          "drivetrains: an open differential splits its torque evenly", yaw_nm);
+    if (!(track_m > 0.0 && radius_m > 0.0))
+        return ev_err_set(err, EV_EINVAL, "track_m", "track %g m and radius %g m must be > 0",
+                          track_m, radius_m);
+    const double d = yaw_nm * radius_m / track_m;
+    *left_nm_out = 0.5 * total_nm - d;
+    *right_nm_out = 0.5 * total_nm + d;
+    return EV_OK;
 }
 
 double alloc_map_r(const alloc_map *m, double speed_m_s, double tau_nm)

@@ -109,6 +109,21 @@ alloc_map *alloc_map_create(const alloc_vehicle *v, size_t n_speed, size_t n_tor
                             ev_err *err);
 void alloc_map_free(alloc_map *m); /* accepts NULL */
 
+/* Serialised form of a map for storage: a header (magic, version, grid sizes) and every array,
+ * native byte order. alloc_map_serialize writes at most cap bytes and returns the size needed
+ * (call with cap 0 to ask). alloc_map_deserialize checks the header and sizes and returns a new
+ * map (alloc_map_free), or NULL with err set on anything malformed. */
+size_t alloc_map_serialize(const alloc_map *m, void *buf, size_t cap);
+alloc_map *alloc_map_deserialize(const void *buf, size_t len, ev_err *err);
+
+/* Torque vectoring (beyond the thesis): the side torques that give total wheel torque
+ * total_nm and yaw moment yaw_nm (positive: left turn, more torque on the right side) with
+ * track track_m and wheel radius radius_m: tau = T/2 -/+ M_z r_d / track. EV_EINVAL when a yaw
+ * moment is asked of a vehicle with an open differential on a driven axle. */
+ev_status alloc_sides_for_yaw(const alloc_vehicle *v, double total_nm, double yaw_nm,
+                              double track_m, double radius_m, double *left_nm_out,
+                              double *right_nm_out, ev_err *err);
+
 /* Online lookups: r* by bilinear interpolation (NaN outside the map), and the CA choice. */
 double alloc_map_r(const alloc_map *m, double speed_m_s, double tau_nm);
 bool alloc_map_ca_single_axle(const alloc_map *m, double speed_m_s, double tau_nm);

@@ -3,6 +3,8 @@
  * switching torque, Jensen's ED optimum for convex identical drivetrains, a brute-force search
  * in r, single-axle cars, braking rules and capped demands.
  */
+#include <stdlib.h>
+
 #include "alloc.h"
 #include "check.h"
 
@@ -207,8 +209,57 @@ static void traction_beyond_the_envelopes_is_capped(void)
     dt_model_free(pm);
 }
 
+static void maps_store_and_reload_byte_exactly(void)
+{
+    dt_model *pm = physical_dt(MOT_PMSM), *im = physical_dt(MOT_IM);
+    const alloc_vehicle v = pair(im, pm);
+    alloc_map *m = alloc_map_create(&v, 21, 17, NULL);
+    const size_t n = alloc_map_serialize(m, NULL, 0);
+    unsigned char *a = malloc(n), *b = malloc(n);
+    CHECK(alloc_map_serialize(m, a, n) == n);
+    alloc_map *back = alloc_map_deserialize(a, n, NULL);
+    CHECK(back != NULL);
+    CHECK(alloc_map_serialize(back, b, n) == n && memcmp(a, b, n) == 0);
+    int same = 0;
+    for (int k = 0; k < 200; k++) {
+        const double s = 0.2 * k, t = 40.0 * k - 4000.0;
+        const double x = alloc_map_r(m, s, t), y = alloc_map_r(back, s, t);
+        same += (x == y) || (isnan(x) && isnan(y));
+        same += alloc_map_ca_single_axle(m, s, t) == alloc_map_ca_single_axle(back, s, t);
+    }
+    CHECK(same == 400);
+    ev_err e;
+    CHECK(alloc_map_deserialize(a, n - 1, &e) == NULL); /* truncated */
+    a[0] ^= 0xff;
+    CHECK(alloc_map_deserialize(a, n, &e) == NULL); /* not a map */
+    free(a);
+    free(b);
+    alloc_map_free(back);
+    alloc_map_free(m);
+    dt_model_free(pm);
+    dt_model_free(im);
+}
+
+static void a_yaw_moment_shifts_torque_between_the_sides(void)
+{
+    dt_model *pm = physical_dt(MOT_PMSM);
+    const alloc_vehicle v = pair(pm, pm);
+    double l, r;
+    /* M_z = (F_right - F_left) track / 2  =>  tau_right - tau_left = 2 M_z r_d / track */
+    CHECK(alloc_sides_for_yaw(&v, 2000.0, 500.0, 1.62, R_W, &l, &r, NULL) == EV_OK);
+    CHECK_NEAR_REL(l + r, 2000.0, 1e-15);
+    CHECK_NEAR_REL((r - l) / R_W * 1.62 / 2.0, 500.0, 1e-12);
+    alloc_vehicle diff = v;
+    diff.rear.shared = true;
+    CHECK(alloc_sides_for_yaw(&diff, 2000.0, 500.0, 1.62, R_W, &l, &r, NULL) == EV_EINVAL);
+    CHECK(alloc_sides_for_yaw(&diff, 2000.0, 0.0, 1.62, R_W, &l, &r, NULL) == EV_OK && l == r);
+    dt_model_free(pm);
+}
+
 int main(void)
 {
+    maps_store_and_reload_byte_exactly();
+    a_yaw_moment_shifts_torque_between_the_sides();
     cubic_loss_switches_at_minus_2_a2_over_3_a3();
     idle_discount_switches_at_sqrt_2_dp0_over_a2();
     convex_identical_drivetrains_split_evenly_everywhere();
