@@ -53,7 +53,7 @@ add_custom_command(
   COMMENT "Generating the built-in cycle tables" VERBATIM)
 
 add_library(evcore STATIC core/ev.c core/veh.c core/veh_perf.c core/cyc.c core/gbx.c core/inv.c
-  core/bat.c core/mot.c core/dt.c core/alloc.c
+  core/bat.c core/mot.c core/dt.c core/alloc.c core/sim.c
   ${CMAKE_CURRENT_BINARY_DIR}/cyc_data.c)
 target_include_directories(evcore PUBLIC core)
 target_link_libraries(evcore PUBLIC m PRIVATE ev_flags)
@@ -62,12 +62,13 @@ configure_file(server/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/version.h @ONLY)
 
 add_library(evapi STATIC server/api_error.c server/api_decode.c server/api_spec.c
   server/api_cycle.c server/api_cycles.c server/api_presets.c server/api_perf.c server/api_model.c
-  server/api_losses.c server/api_map.c)
+  server/api_losses.c server/api_map.c server/api_sim.c)
 target_include_directories(evapi PUBLIC server ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(evapi PUBLIC evcore PkgConfig::CJSON PkgConfig::NETTLE PRIVATE ev_flags)
 
-add_executable(evtorque server/cli_main.c server/cli_cmds.c)
-target_link_libraries(evtorque PRIVATE evapi ev_flags)
+find_package(Threads REQUIRED)
+add_executable(evtorque server/cli_main.c server/cli_cmds.c server/cli_batch.c)
+target_link_libraries(evtorque PRIVATE evapi Threads::Threads ev_flags)
 add_executable(evtorqued server/srv_main.c)
 target_link_libraries(evtorqued PRIVATE evapi ev_flags)
 

@@ -6,6 +6,7 @@
 #include "api_error.h"
 #include "api_losses.h"
 #include "api_map.h"
+#include "api_sim.h"
 #include "api_perf.h"
 #include "api_spec.h"
 #include "cli.h"
@@ -34,6 +35,11 @@ static int usage_error(const char *fmt, const char *arg)
     snprintf(msg, sizeof msg, fmt, arg ? arg : "");
     api_fail(&err, 400, "usage", "", "%s", msg);
     return print_error(&err);
+}
+
+int cli_usage_error(const char *fmt, const char *arg)
+{
+    return usage_error(fmt, arg);
 }
 
 int cli_unknown_command(const char *name)
@@ -180,6 +186,93 @@ int cli_map(int argc, char **argv)
     cJSON *out = api_map_run(&spec, &err);
     api_spec_free(&spec);
     return out ? print_json(out) : print_error(&err);
+}
+
+/* Command-line overrides of a spec, applied to the document before it is decoded, so that
+ * they are checked and echoed like any other field. */
+typedef struct spec_overrides {
+    const char *strategies; /* "ED,SA,..." */
+    bool traces;
+} spec_overrides;
+
+static int apply_overrides(cJSON *doc, const spec_overrides *o, api_error *err)
+{
+    if (!cJSON_IsObject(doc))
+        return 0; /* the decoder reports it */
+    if (o->strategies) {
+        cJSON *a = cJSON_CreateArray();
+        char buf[128];
+        snprintf(buf, sizeof buf, "%s", o->strategies);
+        for (char *save = NULL, *t = strtok_r(buf, ",", &save); t; t = strtok_r(NULL, ",", &save))
+            cJSON_AddItemToArray(a, cJSON_CreateString(t));
+        if (cJSON_GetObjectItemCaseSensitive(doc, "strategies"))
+            cJSON_ReplaceItemInObjectCaseSensitive(doc, "strategies", a);
+        else
+            cJSON_AddItemToObject(doc, "strategies", a);
+    }
+    if (o->traces) {
+        cJSON *opt = cJSON_GetObjectItemCaseSensitive(doc, "options");
+        if (!opt)
+            opt = cJSON_AddObjectToObject(doc, "options");
+        if (!cJSON_IsObject(opt))
+            return api_fail(err, 422, "wrong_type", "/options", "/options: expected an object");
+        cJSON_DeleteItemFromObjectCaseSensitive(opt, "traces");
+        cJSON_AddBoolToObject(opt, "traces", 1);
+    }
+    return 0;
+}
+
+int cli_simulate(int argc, char **argv)
+{
+    if (wants_help(argc, argv)) {
+        printf("usage: evtorque simulate SPEC.json [--strategies ED,SA,CA,ICA,OPT] [--traces] [--csv]\n\n"
+               "Drive the spec's cycle with each strategy: battery energy, consumption, regen,\n"
+               "the loss breakdown per component, wall energy, range, the energy-balance\n"
+               "residual and trace_miss_s per strategy, and the savings against ED and SA.\n"
+               "--traces adds per-step arrays; --csv prints one summary row per strategy.\n");
+        return 0;
+    }
+    spec_overrides o = {0};
+    bool csv = false;
+    const char *path = NULL;
+    for (int i = 0; i < argc; i++) {
+        if (!strcmp(argv[i], "--strategies") && i + 1 < argc)
+            o.strategies = argv[++i];
+        else if (!strcmp(argv[i], "--traces"))
+            o.traces = true;
+        else if (!strcmp(argv[i], "--csv"))
+            csv = true;
+        else if (argv[i][0] == '-' && argv[i][1])
+            return usage_error("unknown option %.60s", argv[i]);
+        else if (path)
+            return usage_error("one SPEC.json expected, got %.60s too", argv[i]);
+        else
+            path = argv[i];
+    }
+    if (!path)
+        return usage_error("missing SPEC.json (use - for stdin)%s", "");
+    api_error err = {0};
+    size_t len = 0;
+    char *text = read_all(path, &len, &err);
+    cJSON *doc = text ? api_json_parse(text, len, &err) : NULL;
+    free(text);
+    api_spec spec;
+    if (!doc || apply_overrides(doc, &o, &err) || api_spec_decode(doc, &spec, &err)) {
+        cJSON_Delete(doc);
+        return print_error(&err);
+    }
+    cJSON_Delete(doc);
+    cJSON *out = api_simulate_run(&spec, &err);
+    api_spec_free(&spec);
+    if (!out)
+        return print_error(&err);
+    if (!csv)
+        return print_json(out);
+    char *rows = api_simulate_csv(out);
+    cJSON_Delete(out);
+    const int ok = rows && fputs(rows, stdout) >= 0 && fflush(stdout) == 0;
+    free(rows);
+    return ok ? 0 : 1;
 }
 
 static int print_cycle_csv(const cyc_trace *c)

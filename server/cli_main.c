@@ -12,6 +12,8 @@ static const struct {
     int (*run)(int argc, char **argv);
     const char *usage;
 } commands[] = {
+    {"simulate", cli_simulate, "simulate SPEC.json      energy, losses and savings over a cycle"},
+    {"batch", cli_batch, "batch DIR_OR_JSONL      many specs in threads, one line each"},
     {"perf", cli_perf, "perf SPEC.json          top speed, gradeability, 0-100 km/h, braking"},
     {"map", cli_map, "map SPEC.json           switching torque and I-CA maps"},
     {"losses", cli_losses, "losses SPEC.json        drivetrain loss and efficiency maps"},

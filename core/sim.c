@@ -1,0 +1,305 @@
+/*
+ * sim.c - backward (quasi-static) and forward (PI driver) cycle simulation with a closed
+ * energy ledger (MODEL.md 5).
+ * Units: SI. Thread-safety: pure.
+ */
+#include "sim.h"
+
+#include <math.h>
+#include <string.h>
+
+#define FORWARD_DT_DEFAULT 0.01
+#define DRIVER_TAU_S       0.4  /* PI driver: proportional gain m_eff / tau */
+#define DRIVER_TI_S        2.0  /* integral time */
+
+typedef struct sim_ctx {
+    const sim_config *cfg;
+    alloc_strategy strategy;
+    double m_eff, v_dt_max;
+    bat_state bat;
+    sim_result *res;
+} sim_ctx;
+
+/* What one step did, for traces and the forward model. */
+typedef struct step_out {
+    double front_nm, rear_nm, r, motor_w, inverter_w, gearbox_w, battery_w, current_a;
+    double delivered_force_n; /* wheel force of drivetrains and friction brakes */
+} step_out;
+
+size_t sim_step_count(const sim_config *cfg, const cyc_trace *cyc)
+{
+    if (!cfg->forward)
+        return cyc->n - 1;
+    const double dt = cfg->dt_s > 0.0 ? cfg->dt_s : FORWARD_DT_DEFAULT;
+    return (size_t)ceil((cyc->time_s[cyc->n - 1] - cyc->time_s[0]) / dt - 1e-9);
+}
+
+static double v_max_of(const alloc_vehicle *a)
+{
+    double v = HUGE_VAL;
+    if (a->front.dt)
+        v = fmin(v, dt_speed_max_m_s(a->front.dt));
+    if (a->rear.dt)
+        v = fmin(v, dt_speed_max_m_s(a->rear.dt));
+    return v;
+}
+
+/* Allocate a side torque and hold traction within the battery's discharge power. */
+static ev_status allocate(sim_ctx *c, double v, double tau, double p_dis, double p_chg,
+                          alloc_result *r, ev_err *err)
+{
+    const double aux = c->cfg->aux_power_w;
+    const alloc_request req = {v, tau, 0.0, tau < 0.0 ? fmax(0.5 * (p_chg + aux), 0.0) : HUGE_VAL};
+    ev_status st = alloc_side(c->cfg->alloc, c->cfg->map, c->strategy, &req, r, err);
+    if (st != EV_OK || tau <= 0.0 || 2.0 * r->power_elec_w + aux <= p_dis)
+        return st;
+    double lo = 0.0, hi = r->delivered_nm; /* the largest traction the battery allows */
+    for (int it = 0; it < 50 && hi - lo > 1e-9 * (1.0 + hi); it++) {
+        const double m = 0.5 * (lo + hi);
+        alloc_result t;
+        const alloc_request q = {v, m, 0.0, HUGE_VAL};
+        if (alloc_side(c->cfg->alloc, c->cfg->map, c->strategy, &q, &t, NULL) == EV_OK &&
+            2.0 * t.power_elec_w + aux <= p_dis)
+            lo = m;
+        else
+            hi = m;
+    }
+    const alloc_request q = {v, lo, 0.0, HUGE_VAL};
+    st = alloc_side(c->cfg->alloc, c->cfg->map, c->strategy, &q, r, err);
+    r->capped = true;
+    return st;
+}
+
+static void hist_add(sim_axle *ax, double v, double tau, double dt)
+{
+    const double span_t = ax->hist_torque_max_nm + ax->hist_torque_min_nm;
+    if (!(ax->hist_speed_max_m_s > 0.0 && span_t > 0.0))
+        return;
+    const int i = (int)fmin(fmax(v / ax->hist_speed_max_m_s * SIM_HIST_N, 0.0), SIM_HIST_N - 1);
+    const int j = (int)fmin(fmax((tau + ax->hist_torque_min_nm) / span_t * SIM_HIST_N, 0.0),
+                            SIM_HIST_N - 1);
+    ax->hist_s[i][j] += dt;
+}
+
+/* Per-axle bookkeeping of one step (both sides: factor 2). */
+static void axle_account(sim_ctx *c, const alloc_result *r, double v, double dt)
+{
+    const double w = v / c->cfg->veh->wheel_radius_m;
+    const double loss[2] = {r->front_motor_w + r->front_inverter_w + r->front_gearbox_w,
+                            r->rear_motor_w + r->rear_inverter_w + r->rear_gearbox_w};
+    const double tau[2] = {r->front_nm, r->rear_nm};
+    const alloc_axle *axles[2] = {&c->cfg->alloc->front, &c->cfg->alloc->rear};
+    for (int k = 0; k < 2; k++) {
+        if (!axles[k]->dt)
+            continue;
+        sim_axle *ax = &c->res->axle[k];
+        const double p = 2.0 * (tau[k] * w + loss[k]);
+        ax->energy_out_j += fmax(p, 0.0) * dt;
+        ax->energy_in_j += fmax(-p, 0.0) * dt;
+        ax->loss_j += 2.0 * loss[k] * dt;
+        if (v > 0.0 && tau[k] == 0.0)
+            ax->idle_s += dt;
+        hist_add(ax, v, tau[k], dt);
+    }
+}
+
+/* One step from v0 to v1 over dt on grade: demand, allocation, battery, ledger. */
+static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade, step_out *o,
+                      ev_err *err)
+{
+    const sim_config *cfg = c->cfg;
+    sim_result *res = c->res;
+    const double v = 0.5 * (v0 + v1), a = (v1 - v0) / dt, r_w = cfg->veh->wheel_radius_m;
+    veh_road_load rl;
+    veh_road_load_eval(cfg->veh, v, grade, &rl);
+    const double force = c->m_eff * a + veh_road_load_total_n(&rl);
+    const double tau = 0.5 * force * r_w;
+    double p_dis, p_chg;
+    bat_power_limits(cfg->bat, &c->bat, &p_dis, &p_chg);
+    res->soc_min_reached = res->soc_min_reached || (tau > 0.0 && p_dis <= 0.0);
+    res->soc_max_reached = res->soc_max_reached || (tau < 0.0 && p_chg <= 0.0);
+    const bool too_fast = v > c->v_dt_max;
+    alloc_result r;
+    ev_status st = allocate(c, too_fast ? c->v_dt_max : v, too_fast && tau > 0.0 ? 0.0 : tau,
+                            p_dis, p_chg, &r, err);
+    if (st != EV_OK)
+        return st;
+    const double p_term = 2.0 * r.power_elec_w + cfg->aux_power_w;
+    bat_point bp;
+    st = bat_current_for_power(cfg->bat, &c->bat, p_term, &bp, NULL, err);
+    if (st != EV_OK)
+        return st;
+    const double w = v / r_w;
+    const bool capped = r.capped || (too_fast && tau > 0.0);
+    const double unmet = tau > 0.0 ? 2.0 * (tau - r.delivered_nm) * w * dt : 0.0;
+    res->terminal_j += p_term * dt;
+    res->internal_j += bp.ocv_v * bp.current_a * dt;
+    res->battery_j += bp.loss_w * dt;
+    res->regen_j += fmax(-2.0 * r.power_elec_w, 0.0) * dt;
+    res->motor_j += 2.0 * (r.front_motor_w + r.rear_motor_w) * dt;
+    res->inverter_j += 2.0 * (r.front_inverter_w + r.rear_inverter_w) * dt;
+    res->gearbox_j += 2.0 * (r.front_gearbox_w + r.rear_gearbox_w) * dt;
+    res->friction_j += (tau < 0.0 ? -2.0 * (tau - r.delivered_nm) * w : 0.0) * dt;
+    res->rolling_j += rl.roll_n * v * dt;
+    res->aero_j += rl.aero_n * v * dt;
+    res->kinetic_j += c->m_eff * a * v * dt;
+    res->potential_j += rl.grade_n * v * dt;
+    res->aux_j += cfg->aux_power_w * dt;
+    res->unmet_j += unmet;
+    res->distance_m += v * dt;
+    res->trace_miss_s += capped ? dt : 0.0;
+    res->regen_limited_s += r.regen_limited ? dt : 0.0;
+    axle_account(c, &r, v, dt);
+    bat_state_step(cfg->bat, &c->bat, bp.current_a, dt);
+    *o = (step_out){r.front_nm, r.rear_nm, r.r,
+                    2.0 * (r.front_motor_w + r.rear_motor_w),
+                    2.0 * (r.front_inverter_w + r.rear_inverter_w),
+                    2.0 * (r.front_gearbox_w + r.rear_gearbox_w), bp.loss_w, bp.current_a,
+                    force - (tau > 0.0 ? 2.0 * (tau - r.delivered_nm) / r_w : 0.0)};
+    return EV_OK;
+}
+
+static void trace_put(sim_trace *t, size_t k, double time, double v, const step_out *o,
+                      const bat_state *b)
+{
+    if (!t)
+        return;
+    double *const arr[] = {t->time_s, t->speed_m_s, t->front_nm, t->rear_nm, t->r, t->motor_w,
+                           t->inverter_w, t->gearbox_w, t->battery_w, t->current_a, t->soc};
+    const double val[] = {time, v, o->front_nm, o->rear_nm, o->r, o->motor_w, o->inverter_w,
+                          o->gearbox_w, o->battery_w, o->current_a, b->soc};
+    for (size_t i = 0; i < sizeof val / sizeof val[0]; i++)
+        if (arr[i])
+            arr[i][k] = val[i];
+}
+
+static double grade_at(const cyc_trace *cyc, size_t k)
+{
+    return cyc->grade_rad ? 0.5 * (cyc->grade_rad[k] + cyc->grade_rad[k + 1]) : 0.0;
+}
+
+static ev_status run_backward(sim_ctx *c, const cyc_trace *cyc, sim_trace *t, ev_err *err)
+{
+    step_out o = {0};
+    for (size_t k = 0; k + 1 < cyc->n; k++) {
+        const double dt = cyc->time_s[k + 1] - cyc->time_s[k];
+        trace_put(t, k, cyc->time_s[k], cyc->speed_m_s[k], &o, &c->bat);
+        const ev_status st = step(c, cyc->speed_m_s[k], cyc->speed_m_s[k + 1], dt,
+                                  grade_at(cyc, k), &o, err);
+        if (st != EV_OK)
+            return st;
+    }
+    trace_put(t, cyc->n - 1, cyc->time_s[cyc->n - 1], cyc->speed_m_s[cyc->n - 1], &o, &c->bat);
+    c->res->n_steps = cyc->n - 1;
+    return EV_OK;
+}
+
+/* Cycle speed, slope and grade at time t (linear between samples). */
+static void cycle_at(const cyc_trace *cyc, double t, size_t *k, double *v, double *slope,
+                     double *grade)
+{
+    while (*k + 2 < cyc->n && cyc->time_s[*k + 1] <= t)
+        (*k)++;
+    const double t0 = cyc->time_s[*k], t1 = cyc->time_s[*k + 1];
+    const double u = fmin(fmax((t - t0) / (t1 - t0), 0.0), 1.0);
+    *slope = (cyc->speed_m_s[*k + 1] - cyc->speed_m_s[*k]) / (t1 - t0);
+    *v = cyc->speed_m_s[*k] + u * (*slope) * (t1 - t0);
+    *grade = cyc->grade_rad ? cyc->grade_rad[*k] + u * (cyc->grade_rad[*k + 1] - cyc->grade_rad[*k]) : 0.0;
+}
+
+/* Forward model: a PI driver with road-load feed-forward commands a force; the vehicle
+ * responds; the step then runs through the same ledger with the speeds it actually reached.
+ * The new speed solves m_eff (v1 - v0)/dt = F_cmd - F_road((v0 + v1)/2) (a few fixed-point
+ * passes), so the ledger closes exactly as in the backward model. */
+static ev_status run_forward(sim_ctx *c, const cyc_trace *cyc, sim_trace *t, ev_err *err)
+{
+    const sim_config *cfg = c->cfg;
+    const double dt = cfg->dt_s > 0.0 ? cfg->dt_s : FORWARD_DT_DEFAULT;
+    const size_t n = sim_step_count(cfg, cyc);
+    const double kp = c->m_eff / DRIVER_TAU_S, ki = kp / DRIVER_TI_S;
+    double v = cyc->speed_m_s[0], integ = 0.0, e2 = 0.0, e_max = 0.0;
+    size_t seg = 0;
+    step_out o = {0};
+    for (size_t k = 0; k < n; k++) {
+        const double time = cyc->time_s[0] + dt * (double)k;
+        const double h = fmin(dt, cyc->time_s[cyc->n - 1] - time);
+        double v_ref, slope, grade, v_next, s2, g2;
+        cycle_at(cyc, time, &seg, &v_ref, &slope, &grade);
+        size_t seg2 = seg;
+        cycle_at(cyc, time + h, &seg2, &v_next, &s2, &g2);
+        const double err_v = v_ref - v;
+        veh_road_load rl;
+        veh_road_load_eval(cfg->veh, 0.5 * (v_ref + v_next), grade, &rl);
+        const double f_want = c->m_eff * (v_next - v_ref) / h + veh_road_load_total_n(&rl) +
+                              kp * err_v + ki * integ;
+        /* Traction is limited by the drivetrains (friction brakes can always brake). */
+        const double f_max = 2.0 * alloc_side_torque_max_nm(cfg->alloc, fmin(v, c->v_dt_max)) /
+                             cfg->veh->wheel_radius_m;
+        const double f_cmd = fmin(f_want, f_max);
+        /* The speed this force reaches, with the road load at the step's mean speed. */
+        double v1 = v;
+        for (int it = 0; it < 4; it++) {
+            veh_road_load r2;
+            veh_road_load_eval(cfg->veh, 0.5 * (v + v1), grade, &r2);
+            v1 = fmax(v + h * (f_cmd - veh_road_load_total_n(&r2)) / c->m_eff, 0.0);
+        }
+        trace_put(t, k, time, v, &o, &c->bat);
+        const ev_status st = step(c, v, v1, h, grade, &o, err);
+        if (st != EV_OK)
+            return st;
+        if (f_want > f_max)
+            c->res->trace_miss_s += h;
+        else
+            integ += err_v * h; /* anti-windup: no integration while saturated */
+        e2 += err_v * err_v * h;
+        e_max = fmax(e_max, fabs(err_v));
+        v = v1;
+    }
+    trace_put(t, n, cyc->time_s[cyc->n - 1], v, &o, &c->bat);
+    c->res->speed_error_rms_m_s = sqrt(e2 / (cyc->time_s[cyc->n - 1] - cyc->time_s[0]));
+    c->res->speed_error_max_m_s = e_max;
+    c->res->n_steps = n;
+    return EV_OK;
+}
+
+static void init_axles(sim_ctx *c)
+{
+    const alloc_axle *axles[2] = {&c->cfg->alloc->front, &c->cfg->alloc->rear};
+    for (int k = 0; k < 2; k++) {
+        if (!axles[k]->dt)
+            continue;
+        const double f = axles[k]->shared ? 0.5 : 1.0;
+        c->res->axle[k].hist_speed_max_m_s = dt_speed_max_m_s(axles[k]->dt);
+        c->res->axle[k].hist_torque_max_nm = f * dt_wheel_torque_max_nm(axles[k]->dt, 0.0);
+        c->res->axle[k].hist_torque_min_nm = f * dt_wheel_torque_min_nm(axles[k]->dt, 0.0);
+    }
+}
+
+ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s, sim_result *out,
+                  sim_trace *traces, ev_err *err)
+{
+    if (cyc->n < 2)
+        return ev_err_set(err, EV_EINVAL, "cycle", "a cycle needs at least 2 samples");
+    if ((s == ALLOC_CA || s == ALLOC_ICA) && !cfg->map)
+        return ev_err_set(err, EV_EINVAL, "map", "CA and ICA need the allocation map");
+    memset(out, 0, sizeof *out);
+    sim_ctx c = {.cfg = cfg, .strategy = s, .m_eff = veh_mass_eff_kg(cfg->veh),
+                 .v_dt_max = v_max_of(cfg->alloc) * (1.0 - 1e-9),
+                 .bat = {cfg->soc_initial, 0.0}, .res = out};
+    init_axles(&c);
+    out->duration_s = cyc->time_s[cyc->n - 1] - cyc->time_s[0];
+    const ev_status st = cfg->forward ? run_forward(&c, cyc, traces, err)
+                                      : run_backward(&c, cyc, traces, err);
+    if (st != EV_OK)
+        return st;
+    const double rhs = out->motor_j + out->inverter_j + out->gearbox_j + out->rolling_j +
+                       out->aero_j + out->friction_j + out->kinetic_j + out->potential_j +
+                       out->aux_j - out->unmet_j;
+    const double scale = fabs(out->motor_j) + fabs(out->inverter_j) + fabs(out->gearbox_j) +
+                         fabs(out->rolling_j) + fabs(out->aero_j) + fabs(out->friction_j) +
+                         fabs(out->kinetic_j) + fabs(out->potential_j) + fabs(out->aux_j) +
+                         fabs(out->unmet_j);
+    out->residual = scale > 0.0 ? (out->terminal_j - rhs) / scale : 0.0;
+    out->soc_end = c.bat.soc;
+    return EV_OK;
+}

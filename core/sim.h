@@ -1,0 +1,83 @@
+/*
+ * sim.h - cycle simulation (MODEL.md 5): the quasi-static backward model (default) and a
+ * forward model with a PI driver; energy totals, the loss breakdown per component, the
+ * energy-balance residual, SOC, per-drivetrain figures and optional per-step traces.
+ * Step convention: samples v_k at t_k; step k spans [t_k, t_k+1] with constant acceleration
+ * (v_k+1 - v_k)/dt and mean speed (v_k + v_k+1)/2, at which forces and losses are evaluated.
+ * Energy ledger per strategy, closed to rounding:
+ *   E_terminal = E_motor + E_inverter + E_gearbox + E_rolling + E_aero + E_friction
+ *                + dE_kinetic + dE_potential + E_aux - E_unmet
+ *   E_internal (OCV I dt) = E_terminal + E_battery
+ * where E_unmet is traction the drivetrains or the battery could not deliver (its seconds are
+ * trace_miss_s).
+ * Units: SI (J, m, s). Thread-safety: pure; a config may be shared, each run owns its result.
+ */
+#ifndef SIM_H
+#define SIM_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "alloc.h"
+#include "bat.h"
+#include "cyc.h"
+#include "veh.h"
+
+#define SIM_HIST_N 16 /* torque-speed histogram bins per axis */
+
+typedef struct sim_config {
+    const veh_params *veh;
+    const alloc_vehicle *alloc;
+    const alloc_map *map;        /* needed for CA and ICA */
+    const bat_params *bat;
+    double soc_initial;
+    double aux_power_w;
+    bool forward;                /* forward model with a PI driver at dt_s */
+    double dt_s;                 /* forward step (default 0.01 s) */
+} sim_config;
+
+/* Per-axle figures (both wheels of the axle). */
+typedef struct sim_axle {
+    double energy_out_j;         /* electrical energy drawn while driving */
+    double energy_in_j;          /* electrical energy returned while regenerating */
+    double loss_j;               /* motor + inverter + gearbox */
+    double idle_s;               /* moving with this axle idle */
+    double hist_s[SIM_HIST_N][SIM_HIST_N]; /* time per (speed, wheel torque) bin */
+    double hist_speed_max_m_s;   /* bins span [0, max] in speed and [-min, max] in torque */
+    double hist_torque_max_nm, hist_torque_min_nm;
+} sim_axle;
+
+typedef struct sim_result {
+    double distance_m, duration_s;
+    double terminal_j, internal_j;      /* battery energy out, net */
+    double regen_j;                      /* electrical energy recovered by the drivetrains */
+    double motor_j, inverter_j, gearbox_j, battery_j, friction_j, rolling_j, aero_j;
+    double kinetic_j, potential_j, aux_j, unmet_j;
+    double residual;                     /* energy balance, relative */
+    double trace_miss_s;
+    double speed_error_rms_m_s, speed_error_max_m_s; /* forward model */
+    double soc_end;
+    bool soc_min_reached, soc_max_reached;
+    double regen_limited_s;              /* seconds regen was held back by the battery */
+    sim_axle axle[2];                    /* front, rear */
+    size_t n_steps;
+} sim_result;
+
+/* Per-step traces (caller-owned arrays of n_steps + 1 samples; any may be NULL). */
+typedef struct sim_trace {
+    double *time_s, *speed_m_s;
+    double *front_nm, *rear_nm;          /* torque at one front and one rear wheel */
+    double *r;                           /* front ratio */
+    double *motor_w, *inverter_w, *gearbox_w, *battery_w;
+    double *current_a, *soc;
+} sim_trace;
+
+/* Number of steps a run of cyc will take (backward: cycle samples - 1; forward: at dt_s). */
+size_t sim_step_count(const sim_config *cfg, const cyc_trace *cyc);
+
+/* Run a cycle with a strategy. traces may be NULL; if given, each non-NULL array holds
+ * sim_step_count() + 1 samples. */
+ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s, sim_result *out,
+                  sim_trace *traces, ev_err *err);
+
+#endif

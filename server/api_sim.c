@@ -1,0 +1,295 @@
+/*
+ * api_sim.c - cycle simulation results as JSON in edge units (Wh, km, km/h).
+ * Thread-safety: reentrant.
+ */
+#include "api_sim.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "api_cycles.h"
+#include "api_map.h"
+#include "api_model.h"
+#include "sim.h"
+#include "version.h"
+
+#define WH(j) ((j) / 3600.0)
+
+typedef struct sim_setup {
+    api_alloc alloc;
+    alloc_map *map;
+    veh_params veh;
+    bat_params bat;
+    cyc_trace cycle;             /* possibly resampled */
+    double *rs_t, *rs_v, *rs_g;  /* resampling buffers */
+} sim_setup;
+
+static void setup_free(sim_setup *s)
+{
+    alloc_map_free(s->map);
+    api_alloc_cleanup(&s->alloc);
+    free(s->rs_t);
+    free(s->rs_v);
+    free(s->rs_g);
+}
+
+/* The cycle at options.dt_s when that is finer than its own sample interval. */
+static int setup_cycle(const api_spec *s, sim_setup *st, api_error *err)
+{
+    cyc_trace c;
+    api_spec_cycle_trace(s, &c);
+    double min_dt = HUGE_VAL;
+    for (size_t k = 0; k + 1 < c.n; k++)
+        min_dt = fmin(min_dt, c.time_s[k + 1] - c.time_s[k]);
+    st->cycle = c;
+    if (s->options.model == 1 || !(s->options.dt_s < min_dt * (1.0 - 1e-9)))
+        return 0;
+    const size_t n = cyc_resample_count(&c, s->options.dt_s);
+    st->rs_t = calloc(n ? n : 1, sizeof(double));
+    st->rs_v = calloc(n ? n : 1, sizeof(double));
+    st->rs_g = c.grade_rad ? calloc(n ? n : 1, sizeof(double)) : NULL;
+    ev_err e;
+    if (!n || !st->rs_t || !st->rs_v ||
+        cyc_resample(&c, s->options.dt_s, st->rs_t, st->rs_v, st->rs_g, n, &st->cycle, &e) != EV_OK)
+        return api_fail(err, 422, "out_of_range", "/options/dt_s",
+                        "/options/dt_s: %g s gives too many steps for this cycle", s->options.dt_s);
+    return 0;
+}
+
+static int setup(const api_spec *s, sim_setup *st, api_error *err)
+{
+    memset(st, 0, sizeof *st);
+    if (api_alloc_init(s, &st->alloc, err))
+        return -1;
+    ev_err e;
+    st->map = alloc_map_create(&st->alloc.vehicle, API_MAP_N_SPEED, API_MAP_N_TORQUE, &e);
+    if (!st->map) {
+        setup_free(st);
+        return api_fail_core(err, "", &e);
+    }
+    api_spec_vehicle_params(s, &st->veh);
+    api_battery_params(&s->battery, &st->bat);
+    if (bat_params_validate(&st->bat, &e) != EV_OK) {
+        setup_free(st);
+        return api_fail_core(err, "/battery", &e);
+    }
+    if (setup_cycle(s, st, err)) {
+        setup_free(st);
+        return -1;
+    }
+    return 0;
+}
+
+static cJSON *histogram(const sim_axle *ax)
+{
+    cJSON *h = cJSON_CreateObject();
+    cJSON *sp = cJSON_AddArrayToObject(h, "speed_kmh_edges"), *tq = cJSON_AddArrayToObject(h, "wheel_torque_nm_edges");
+    for (int i = 0; i <= SIM_HIST_N; i++) {
+        cJSON_AddItemToArray(sp, cJSON_CreateNumber(3.6 * ax->hist_speed_max_m_s * i / SIM_HIST_N));
+        cJSON_AddItemToArray(tq, cJSON_CreateNumber(-ax->hist_torque_min_nm + (ax->hist_torque_max_nm + ax->hist_torque_min_nm) * i / SIM_HIST_N));
+    }
+    cJSON *t = cJSON_AddArrayToObject(h, "time_s");
+    for (int i = 0; i < SIM_HIST_N; i++) {
+        cJSON *row = cJSON_CreateArray();
+        for (int j = 0; j < SIM_HIST_N; j++)
+            cJSON_AddItemToArray(row, cJSON_CreateNumber(ax->hist_s[i][j]));
+        cJSON_AddItemToArray(t, row);
+    }
+    return h;
+}
+
+static cJSON *drivetrains_json(const sim_result *r, const api_alloc *a)
+{
+    cJSON *o = cJSON_CreateObject();
+    static const char *const names[2] = {"front", "rear"};
+    for (int k = 0; k < 2; k++) {
+        if (!a->dt[k])
+            continue;
+        const sim_axle *ax = &r->axle[k];
+        cJSON *d = cJSON_AddObjectToObject(o, names[k]);
+        cJSON_AddNumberToObject(d, "energy_out_wh", WH(ax->energy_out_j));
+        cJSON_AddNumberToObject(d, "energy_regen_wh", WH(ax->energy_in_j));
+        cJSON_AddNumberToObject(d, "loss_wh", WH(ax->loss_j));
+        cJSON_AddNumberToObject(d, "idle_s", ax->idle_s);
+        cJSON_AddItemToObject(d, "histogram", histogram(ax));
+    }
+    return o;
+}
+
+static cJSON *traces_json(const sim_trace *t, size_t n)
+{
+    cJSON *o = cJSON_CreateObject();
+    const struct {
+        const char *name;
+        const double *v;
+        double scale;
+    } cols[] = {{"time_s", t->time_s, 1.0}, {"speed_kmh", t->speed_m_s, 3.6},
+                {"front_wheel_torque_nm", t->front_nm, 1.0}, {"rear_wheel_torque_nm", t->rear_nm, 1.0},
+                {"front_ratio", t->r, 1.0}, {"motor_loss_w", t->motor_w, 1.0},
+                {"inverter_loss_w", t->inverter_w, 1.0}, {"gearbox_loss_w", t->gearbox_w, 1.0},
+                {"battery_loss_w", t->battery_w, 1.0}, {"battery_current_a", t->current_a, 1.0},
+                {"soc", t->soc, 1.0}};
+    for (size_t c = 0; c < sizeof cols / sizeof cols[0]; c++) {
+        cJSON *a = cJSON_AddArrayToObject(o, cols[c].name);
+        for (size_t k = 0; k < n; k++)
+            cJSON_AddItemToArray(a, cJSON_CreateNumber(cols[c].v[k] * cols[c].scale));
+    }
+    return o;
+}
+
+static cJSON *result_json(const api_spec *s, const sim_setup *st, const sim_result *r)
+{
+    cJSON *o = cJSON_CreateObject();
+    const double km = r->distance_m / 1000.0;
+    cJSON_AddNumberToObject(o, "battery_energy_wh", WH(r->terminal_j));
+    cJSON_AddNumberToObject(o, "consumption_wh_per_km", km > 0.0 ? WH(r->terminal_j) / km : 0.0);
+    cJSON_AddNumberToObject(o, "regen_energy_wh", WH(r->regen_j));
+    cJSON_AddNumberToObject(o, "distance_km", km);
+    cJSON *l = cJSON_AddObjectToObject(o, "losses_wh");
+    cJSON_AddNumberToObject(l, "motor", WH(r->motor_j));
+    cJSON_AddNumberToObject(l, "inverter", WH(r->inverter_j));
+    cJSON_AddNumberToObject(l, "gearbox", WH(r->gearbox_j));
+    cJSON_AddNumberToObject(l, "battery", WH(r->battery_j));
+    cJSON_AddNumberToObject(l, "friction_brake", WH(r->friction_j));
+    cJSON_AddNumberToObject(l, "rolling", WH(r->rolling_j));
+    cJSON_AddNumberToObject(l, "aero", WH(r->aero_j));
+    cJSON *e = cJSON_AddObjectToObject(o, "energy_wh");
+    cJSON_AddNumberToObject(e, "kinetic_change", WH(r->kinetic_j));
+    cJSON_AddNumberToObject(e, "potential_change", WH(r->potential_j));
+    cJSON_AddNumberToObject(e, "aux", WH(r->aux_j));
+    cJSON_AddNumberToObject(e, "unmet_demand", WH(r->unmet_j));
+    cJSON_AddNumberToObject(e, "internal", WH(r->internal_j));
+    cJSON_AddNumberToObject(o, "wall_energy_wh", WH(r->internal_j) / s->battery.charge_efficiency);
+    cJSON_AddNumberToObject(o, "energy_balance_residual", r->residual);
+    cJSON_AddNumberToObject(o, "trace_miss_s", r->trace_miss_s);
+    const double usable = bat_usable_energy_j(&st->bat);
+    cJSON_AddItemToObject(o, "range_km", r->internal_j > 0.0 ? cJSON_CreateNumber(km * usable / r->internal_j)
+                                                             : cJSON_CreateNull());
+    cJSON_AddNumberToObject(o, "soc_end", r->soc_end);
+    cJSON_AddBoolToObject(o, "soc_min_reached", r->soc_min_reached);
+    cJSON_AddBoolToObject(o, "soc_max_reached", r->soc_max_reached);
+    cJSON_AddNumberToObject(o, "regen_limited_s", r->regen_limited_s);
+    if (s->options.model == 1) {
+        cJSON_AddNumberToObject(o, "speed_error_rms_kmh", 3.6 * r->speed_error_rms_m_s);
+        cJSON_AddNumberToObject(o, "speed_error_max_kmh", 3.6 * r->speed_error_max_m_s);
+    }
+    cJSON_AddItemToObject(o, "drivetrains", drivetrains_json(r, &st->alloc));
+    return o;
+}
+
+static const alloc_strategy core_strategy[] = {ALLOC_ED, ALLOC_SA, ALLOC_CA, ALLOC_ICA, ALLOC_OPT};
+
+static int run_one(const api_spec *s, const sim_setup *st, api_strategy k, cJSON *results,
+                   cJSON *energies, api_error *err)
+{
+    const sim_config cfg = {.veh = &st->veh, .alloc = &st->alloc.vehicle, .map = st->map,
+                            .bat = &st->bat, .soc_initial = s->battery.soc_initial,
+                            .aux_power_w = s->vehicle.aux_power_w, .forward = s->options.model == 1,
+                            .dt_s = s->options.dt_s < 1.0 ? s->options.dt_s : 0.01};
+    const size_t n = sim_step_count(&cfg, &st->cycle) + 1;
+    sim_trace t = {0};
+    double *buf = NULL;
+    if (s->options.traces) {
+        buf = calloc(11 * n, sizeof *buf);
+        if (!buf)
+            return api_fail(err, 500, "out_of_memory", "", "out of memory for %zu trace steps", n);
+        double **cols[] = {&t.time_s, &t.speed_m_s, &t.front_nm, &t.rear_nm, &t.r, &t.motor_w,
+                           &t.inverter_w, &t.gearbox_w, &t.battery_w, &t.current_a, &t.soc};
+        for (size_t c = 0; c < 11; c++)
+            *cols[c] = buf + c * n;
+    }
+    sim_result r;
+    ev_err e;
+    if (sim_run(&cfg, &st->cycle, core_strategy[k], &r, buf ? &t : NULL, &e) != EV_OK) {
+        free(buf);
+        return api_fail_core(err, "", &e);
+    }
+    cJSON *o = result_json(s, st, &r);
+    if (buf)
+        cJSON_AddItemToObject(o, "traces", traces_json(&t, n));
+    free(buf);
+    cJSON_AddItemToObject(results, api_strategy_name(k), o);
+    cJSON_AddNumberToObject(energies, api_strategy_name(k), r.terminal_j);
+    return 0;
+}
+
+static cJSON *savings(const cJSON *energies)
+{
+    cJSON *o = cJSON_CreateObject();
+    const cJSON *ed = cJSON_GetObjectItemCaseSensitive(energies, "ED");
+    const cJSON *sa = cJSON_GetObjectItemCaseSensitive(energies, "SA");
+    for (const cJSON *c = energies->child; c; c = c->next) {
+        cJSON *s = cJSON_AddObjectToObject(o, c->string);
+        const double e = c->valuedouble;
+        if (ed && ed->valuedouble != 0.0)
+            cJSON_AddNumberToObject(s, "vs_ED", 100.0 * (ed->valuedouble - e) / ed->valuedouble);
+        if (sa && sa->valuedouble != 0.0)
+            cJSON_AddNumberToObject(s, "vs_SA", 100.0 * (sa->valuedouble - e) / sa->valuedouble);
+    }
+    return o;
+}
+
+cJSON *api_simulate_run(const api_spec *s, api_error *err)
+{
+    sim_setup st;
+    if (setup(s, &st, err))
+        return NULL;
+    cJSON *out = cJSON_CreateObject(), *results = cJSON_AddObjectToObject(out, "results");
+    cJSON *energies = cJSON_CreateObject();
+    for (size_t i = 0; i < s->strategies.n; i++)
+        if (run_one(s, &st, s->strategies.v[i], results, energies, err)) {
+            cJSON_Delete(out);
+            cJSON_Delete(energies);
+            setup_free(&st);
+            return NULL;
+        }
+    cJSON_AddItemToObject(out, "savings_pct", savings(energies));
+    cJSON_Delete(energies);
+    cJSON_AddItemToObject(out, "cycle", api_cycle_json(&st.cycle, false));
+    char key[65];
+    api_map_key(s, key);
+    cJSON *maps = cJSON_AddObjectToObject(out, "maps");
+    cJSON_AddStringToObject(maps, "key", key);
+    cJSON_AddBoolToObject(out, "single_axle", !st.alloc.dt[0] || !st.alloc.dt[1]);
+    cJSON_AddStringToObject(out, "model", s->options.model == 1 ? "forward" : "quasi-static");
+    cJSON_AddStringToObject(out, "model_version", EVTORQUE_MODEL_VERSION);
+    cJSON_AddStringToObject(out, "version", EVTORQUE_VERSION);
+    cJSON_AddItemToObject(out, "spec", cJSON_Duplicate(s->normalized, 1));
+    setup_free(&st);
+    return out;
+}
+
+char *api_simulate_csv(const cJSON *result)
+{
+    static const char *const loss_keys[] = {"motor", "inverter", "gearbox", "battery",
+                                            "friction_brake", "rolling", "aero"};
+    size_t cap = 4096, len = 0;
+    char *buf = malloc(cap);
+    if (!buf)
+        return NULL;
+    len += (size_t)snprintf(buf, cap, "strategy,battery_energy_wh,consumption_wh_per_km,"
+                            "regen_energy_wh,distance_km,motor_wh,inverter_wh,gearbox_wh,battery_wh,"
+                            "friction_brake_wh,rolling_wh,aero_wh,wall_energy_wh,range_km,"
+                            "trace_miss_s,energy_balance_residual\n");
+    const cJSON *res = cJSON_GetObjectItemCaseSensitive(result, "results");
+    for (const cJSON *r = res ? res->child : NULL; r && len + 512 < cap; r = r->next) {
+        const cJSON *l = cJSON_GetObjectItemCaseSensitive(r, "losses_wh");
+        len += (size_t)snprintf(buf + len, cap - len, "%s,%.6f,%.6f,%.6f,%.6f", r->string,
+                                cJSON_GetNumberValue(cJSON_GetObjectItem(r, "battery_energy_wh")),
+                                cJSON_GetNumberValue(cJSON_GetObjectItem(r, "consumption_wh_per_km")),
+                                cJSON_GetNumberValue(cJSON_GetObjectItem(r, "regen_energy_wh")),
+                                cJSON_GetNumberValue(cJSON_GetObjectItem(r, "distance_km")));
+        for (size_t k = 0; k < sizeof loss_keys / sizeof loss_keys[0]; k++)
+            len += (size_t)snprintf(buf + len, cap - len, ",%.6f",
+                                    cJSON_GetNumberValue(cJSON_GetObjectItem(l, loss_keys[k])));
+        const cJSON *range = cJSON_GetObjectItem(r, "range_km");
+        len += (size_t)snprintf(buf + len, cap - len, ",%.6f,%.3f,%.6f,%.3e\n",
+                                cJSON_GetNumberValue(cJSON_GetObjectItem(r, "wall_energy_wh")),
+                                cJSON_IsNumber(range) ? range->valuedouble : 0.0,
+                                cJSON_GetNumberValue(cJSON_GetObjectItem(r, "trace_miss_s")),
+                                cJSON_GetNumberValue(cJSON_GetObjectItem(r, "energy_balance_residual")));
+    }
+    return buf;
+}

@@ -1,0 +1,401 @@
+/*
+ * cli_batch.c - `evtorque batch DIR_OR_JSONL [--jobs N] [--out FILE.jsonl|.csv] [--shard I/N]`:
+ * many specs simulated in N threads, one result line per spec in input order; a bad spec gives
+ * an error line and the batch goes on; the exit code says whether any failed (2: a spec was
+ * invalid, 1: an internal failure). Progress with rate and ETA on stderr when it is a
+ * terminal, a one-line summary otherwise.
+ * Thread-safety: the worker threads share only the job table, guarded by its mutex.
+ */
+#include <dirent.h>
+#include <errno.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "api_sim.h"
+#include "api_spec.h"
+#include "cli.h"
+
+typedef struct batch_item {
+    char *source;    /* file name or "line N" */
+    char *text;      /* the spec */
+    size_t len;
+    char *output;    /* the result line (JSONL) or rows (CSV), once done */
+    int status;      /* 0 ok, 2 bad spec, 1 internal */
+    bool done;
+} batch_item;
+
+typedef struct batch {
+    pthread_mutex_t lock; /* guards every field below */
+    pthread_cond_t progress;
+    batch_item *items;
+    size_t n, next, n_done, n_written, n_failed;
+    bool csv;
+    FILE *out;
+    double t_start;
+} batch;
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static char *dup_string(const char *s, size_t n)
+{
+    char *d = malloc(n + 1);
+    if (d) {
+        memcpy(d, s, n);
+        d[n] = '\0';
+    }
+    return d;
+}
+
+static char *csv_escape(const char *s)
+{
+    size_t n = 2;
+    for (const char *p = s; *p; p++)
+        n += *p == '"' ? 2 : 1;
+    char *o = malloc(n + 1), *q = o;
+    if (!o)
+        return NULL;
+    *q++ = '"';
+    for (const char *p = s; *p; p++) {
+        if (*p == '"')
+            *q++ = '"';
+        *q++ = *p;
+    }
+    *q++ = '"';
+    *q = '\0';
+    return o;
+}
+
+/* CSV rows of one spec: index,source, then the simulate summary row per strategy. */
+static char *csv_rows(size_t index, const char *source, const cJSON *result, const api_error *e)
+{
+    char *src = csv_escape(source);
+    char *out = NULL;
+    if (e) {
+        char *msg = csv_escape(e->message), *path = csv_escape(e->path);
+        size_t n = strlen(src ? src : "") + strlen(msg ? msg : "") + strlen(path ? path : "") + 64;
+        out = malloc(n);
+        if (out)
+            snprintf(out, n, "%zu,%s,error,%s,%s\n", index, src ? src : "", path ? path : "",
+                     msg ? msg : "");
+        free(msg);
+        free(path);
+        free(src);
+        return out;
+    }
+    char *rows = api_simulate_csv(result);
+    size_t n = rows ? strlen(rows) * 2 + 64 : 64, len = 0;
+    out = malloc(n);
+    const char *line = rows ? strchr(rows, '\n') : NULL; /* skip the header */
+    while (out && line && *++line) {
+        const char *end = strchr(line, '\n');
+        const size_t l = end ? (size_t)(end - line) : strlen(line);
+        len += (size_t)snprintf(out + len, n - len, "%zu,%s,%.*s\n", index, src, (int)l, line);
+        line = end;
+    }
+    if (out && len == 0)
+        out[0] = '\0';
+    free(rows);
+    free(src);
+    return out;
+}
+
+static void run_item(batch *b, size_t i)
+{
+    batch_item *it = &b->items[i];
+    api_error err = {0};
+    api_spec spec;
+    cJSON *result = NULL;
+    int status = 0;
+    if (api_spec_parse(it->text, it->len, &spec, &err) == 0) {
+        result = api_simulate_run(&spec, &err);
+        api_spec_free(&spec);
+    }
+    if (!result)
+        status = api_error_exit_code(&err);
+    if (b->csv) {
+        it->output = csv_rows(i, it->source, result, result ? NULL : &err);
+    } else {
+        cJSON *line = result ? result : api_error_to_json(&err);
+        cJSON_AddNumberToObject(line, "index", (double)i);
+        cJSON_AddStringToObject(line, "source", it->source);
+        it->output = cJSON_PrintUnformatted(line);
+        if (!result)
+            cJSON_Delete(line);
+    }
+    cJSON_Delete(result);
+    pthread_mutex_lock(&b->lock);
+    it->status = it->output ? status : 1;
+    it->done = true;
+    b->n_done++;
+    b->n_failed += it->status != 0;
+    pthread_cond_broadcast(&b->progress);
+    pthread_mutex_unlock(&b->lock);
+}
+
+static void *worker(void *arg)
+{
+    batch *b = arg;
+    for (;;) {
+        pthread_mutex_lock(&b->lock);
+        const size_t i = b->next < b->n ? b->next++ : b->n;
+        pthread_mutex_unlock(&b->lock);
+        if (i >= b->n)
+            return NULL;
+        run_item(b, i);
+    }
+}
+
+/* Write finished items in input order; report progress. Called by the main thread. */
+static void writer(batch *b, bool tty)
+{
+    pthread_mutex_lock(&b->lock);
+    while (b->n_written < b->n) {
+        while (b->n_written < b->n && b->items[b->n_written].done) {
+            batch_item *it = &b->items[b->n_written++];
+            pthread_mutex_unlock(&b->lock);
+            fputs(it->output ? it->output : "{\"error\":{\"code\":\"out_of_memory\"}}", b->out);
+            if (!b->csv)
+                fputc('\n', b->out);
+            free(it->output);
+            it->output = NULL;
+            pthread_mutex_lock(&b->lock);
+        }
+        if (tty) {
+            const double el = now_s() - b->t_start, rate = el > 0 ? (double)b->n_done / el : 0.0;
+            const int w = 30, filled = (int)((double)w * (double)b->n_done / (double)b->n);
+            fprintf(stderr, "\r[%.*s%*s] %zu/%zu  %.1f specs/s  ETA %.0f s ", filled,
+                    "##############################", w - filled, "", b->n_done, b->n, rate,
+                    rate > 0 ? (double)(b->n - b->n_done) / rate : 0.0);
+        }
+        if (b->n_written < b->n)
+            pthread_cond_wait(&b->progress, &b->lock);
+    }
+    pthread_mutex_unlock(&b->lock);
+}
+
+static int add_item(batch *b, size_t *cap, const char *source, const char *text, size_t len)
+{
+    if (b->n == *cap) {
+        *cap = *cap ? 2 * *cap : 64;
+        batch_item *n = realloc(b->items, *cap * sizeof *n);
+        if (!n)
+            return -1;
+        b->items = n;
+    }
+    b->items[b->n] = (batch_item){.source = dup_string(source, strlen(source)),
+                                  .text = dup_string(text, len), .len = len};
+    if (!b->items[b->n].source || !b->items[b->n].text)
+        return -1;
+    b->n++;
+    return 0;
+}
+
+static char *slurp(const char *path, size_t *len)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return NULL;
+    size_t cap = 1 << 16, n = 0;
+    char *buf = malloc(cap);
+    size_t got;
+    while (buf && (got = fread(buf + n, 1, cap - n, f)) > 0) {
+        n += got;
+        if (n == cap) {
+            char *nb = cap < (256u << 20) ? realloc(buf, cap *= 2) : NULL;
+            if (!nb) {
+                free(buf);
+                buf = NULL;
+            } else {
+                buf = nb;
+            }
+        }
+    }
+    fclose(f);
+    if (buf)
+        *len = n;
+    return buf;
+}
+
+static int compare_names(const void *a, const void *b)
+{
+    return strcmp(*(char *const *)a, *(char *const *)b);
+}
+
+/* Every *.json in a directory (sorted by name), or every non-blank line of a JSONL file. */
+static int load_items(batch *b, const char *path)
+{
+    size_t cap = 0;
+    DIR *d = opendir(path);
+    if (d) {
+        char **names = NULL;
+        size_t n = 0, ncap = 0;
+        for (struct dirent *e; (e = readdir(d));) {
+            const size_t l = strlen(e->d_name);
+            if (l > 5 && !strcmp(e->d_name + l - 5, ".json")) {
+                if (n == ncap && !(names = realloc(names, (ncap = ncap ? 2 * ncap : 64) * sizeof *names)))
+                    break;
+                names[n++] = dup_string(e->d_name, l);
+            }
+        }
+        closedir(d);
+        qsort(names, n, sizeof *names, compare_names);
+        int rc = 0;
+        for (size_t i = 0; i < n; i++) {
+            char full[4096];
+            size_t len = 0;
+            snprintf(full, sizeof full, "%s/%s", path, names[i]);
+            char *text = slurp(full, &len);
+            rc = rc || !text || add_item(b, &cap, names[i], text, len);
+            free(text);
+            free(names[i]);
+        }
+        free(names);
+        return rc;
+    }
+    size_t len = 0;
+    char *text = slurp(path, &len);
+    if (!text)
+        return -1;
+    size_t line_no = 1;
+    for (char *p = text; p < text + len; line_no++) {
+        char *end = memchr(p, '\n', (size_t)(text + len - p));
+        const size_t l = end ? (size_t)(end - p) : (size_t)(text + len - p);
+        if (strspn(p, " \t\r") < l) {
+            char src[32];
+            snprintf(src, sizeof src, "line %zu", line_no);
+            if (add_item(b, &cap, src, p, l)) {
+                free(text);
+                return -1;
+            }
+        }
+        p += l + 1;
+    }
+    free(text);
+    return 0;
+}
+
+static int parse_shard(const char *s, size_t *i, size_t *n)
+{
+    char *end = NULL;
+    const unsigned long a = strtoul(s, &end, 10);
+    if (!end || *end != '/')
+        return -1;
+    const unsigned long b2 = strtoul(end + 1, &end, 10);
+    if (*end || b2 == 0 || a >= b2)
+        return -1;
+    *i = a;
+    *n = b2;
+    return 0;
+}
+
+static void free_items(batch *b)
+{
+    for (size_t i = 0; i < b->n; i++) {
+        free(b->items[i].source);
+        free(b->items[i].text);
+        free(b->items[i].output);
+    }
+    free(b->items);
+}
+
+/* Keep items index % n == i only (0-based shard i of n). */
+static void shard(batch *b, size_t i, size_t n)
+{
+    size_t k = 0;
+    for (size_t j = 0; j < b->n; j++) {
+        if (j % n == i) {
+            b->items[k++] = b->items[j];
+        } else {
+            free(b->items[j].source);
+            free(b->items[j].text);
+        }
+    }
+    b->n = k;
+}
+
+int cli_batch(int argc, char **argv)
+{
+    const char *in = NULL, *out_path = NULL;
+    long jobs = sysconf(_SC_NPROCESSORS_ONLN);
+    size_t sh_i = 0, sh_n = 1;
+    for (int i = 0; i < argc; i++) {
+        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+            printf("usage: evtorque batch DIR_OR_JSONL [--jobs N] [--out FILE.jsonl|.csv] [--shard I/N]\n\n"
+                   "Simulate every spec (each *.json of a directory, sorted by name, or each line\n"
+                   "of a JSONL file) in N threads; one result line per spec, in input order, to\n"
+                   "stdout or FILE (CSV: one row per spec and strategy). A bad spec gives an error\n"
+                   "line and the batch goes on; the exit code is 2 if a spec was invalid, 1 on an\n"
+                   "internal failure. --shard I/N runs the specs whose index %% N == I (I from 0).\n");
+            return 0;
+        }
+        if (!strcmp(argv[i], "--jobs") && i + 1 < argc) {
+            char *end = NULL;
+            jobs = strtol(argv[++i], &end, 10);
+            if (*end || jobs < 1 || jobs > 256)
+                return cli_usage_error("--jobs wants 1 to 256, got %.40s", argv[i]);
+        } else if (!strcmp(argv[i], "--out") && i + 1 < argc) {
+            out_path = argv[++i];
+        } else if (!strcmp(argv[i], "--shard") && i + 1 < argc) {
+            if (parse_shard(argv[++i], &sh_i, &sh_n))
+                return cli_usage_error("--shard wants I/N with 0 <= I < N, got %.40s", argv[i]);
+        } else if (argv[i][0] == '-' && argv[i][1]) {
+            return cli_usage_error("unknown option %.60s", argv[i]);
+        } else if (in) {
+            return cli_usage_error("one DIR_OR_JSONL expected, got %.60s too", argv[i]);
+        } else {
+            in = argv[i];
+        }
+    }
+    if (!in)
+        return cli_usage_error("missing DIR_OR_JSONL%s", "");
+    batch b = {.lock = PTHREAD_MUTEX_INITIALIZER, .progress = PTHREAD_COND_INITIALIZER};
+    if (load_items(&b, in)) {
+        free_items(&b);
+        return cli_usage_error("cannot read %.200s", in);
+    }
+    shard(&b, sh_i, sh_n);
+    const size_t plen = out_path ? strlen(out_path) : 0;
+    b.csv = plen > 4 && !strcmp(out_path + plen - 4, ".csv");
+    b.out = out_path ? fopen(out_path, "w") : stdout;
+    if (!b.out) {
+        free_items(&b);
+        return cli_usage_error("cannot write %.200s", out_path);
+    }
+    if (b.csv)
+        fputs("index,source,strategy,battery_energy_wh,consumption_wh_per_km,regen_energy_wh,"
+              "distance_km,motor_wh,inverter_wh,gearbox_wh,battery_wh,friction_brake_wh,"
+              "rolling_wh,aero_wh,wall_energy_wh,range_km,trace_miss_s,energy_balance_residual\n", b.out);
+    b.t_start = now_s();
+    pthread_t threads[256];
+    const size_t n_threads = (size_t)jobs < b.n ? (size_t)jobs : (b.n ? b.n : 1);
+    size_t started = 0;
+    for (size_t t = 0; t < n_threads; t++)
+        started += pthread_create(&threads[started], NULL, worker, &b) == 0;
+    if (started == 0)
+        worker(&b);
+    writer(&b, isatty(STDERR_FILENO));
+    for (size_t t = 0; t < started; t++)
+        pthread_join(threads[t], NULL);
+    int rc = 0;
+    for (size_t i = 0; i < b.n; i++)
+        rc = b.items[i].status == 1 ? 1 : (rc ? rc : b.items[i].status);
+    const double el = now_s() - b.t_start;
+    fprintf(stderr, "%sbatch: %zu specs, %zu ok, %zu failed in %.2f s (%.1f specs/s, %zu threads)\n",
+            isatty(STDERR_FILENO) ? "\n" : "", b.n, b.n - b.n_failed, b.n_failed, el,
+            el > 0 ? (double)b.n / el : 0.0, started ? started : 1);
+    if (out_path && fclose(b.out) != 0)
+        rc = 1;
+    free_items(&b);
+    pthread_mutex_destroy(&b.lock);
+    pthread_cond_destroy(&b.progress);
+    return rc;
+}
