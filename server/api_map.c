@@ -18,9 +18,18 @@ int api_alloc_init(const api_spec *s, api_alloc *out, api_error *err)
     memset(out, 0, sizeof *out);
     const api_axle *axles[2] = {&s->front, &s->rear};
     static const char *const paths[2] = {"/front", "/rear"};
+    const cJSON *n_front = cJSON_GetObjectItemCaseSensitive(
+        cJSON_GetObjectItemCaseSensitive(s->normalized, "front"), "drivetrain");
+    const cJSON *n_rear = cJSON_GetObjectItemCaseSensitive(
+        cJSON_GetObjectItemCaseSensitive(s->normalized, "rear"), "drivetrain");
+    out->same = n_front && n_rear && cJSON_Compare(n_front, n_rear, 1);
     for (int k = 0; k < 2; k++) {
         if (api_axle_drivetrains(axles[k]) == 0)
             continue;
+        if (k == 1 && out->same) { /* identical drivetrains share one model */
+            out->dt[1] = out->dt[0];
+            continue;
+        }
         out->dt[k] = api_dt_create(s, axles[k], paths[k], err);
         if (!out->dt[k]) {
             api_alloc_cleanup(out);
@@ -45,7 +54,8 @@ int api_alloc_init(const api_spec *s, api_alloc *out, api_error *err)
 void api_alloc_cleanup(api_alloc *a)
 {
     dt_model_free(a->dt[0]);
-    dt_model_free(a->dt[1]);
+    if (!a->same)
+        dt_model_free(a->dt[1]);
     a->dt[0] = a->dt[1] = NULL;
 }
 

@@ -19,7 +19,8 @@
 
 /* The drivetrains of a spec as an allocation problem. Owns its dt models. */
 typedef struct api_alloc {
-    dt_model *dt[2]; /* front, rear (NULL: none) */
+    dt_model *dt[2]; /* front, rear (NULL: none); the same model when same */
+    bool same;       /* front and rear drivetrains are identical */
     alloc_vehicle vehicle;
 } api_alloc;
 

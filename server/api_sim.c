@@ -64,8 +64,12 @@ static int setup(const api_spec *s, sim_setup *st, api_error *err)
     if (api_alloc_init(s, &st->alloc, err))
         return -1;
     ev_err e;
-    st->map = alloc_map_create(&st->alloc.vehicle, API_MAP_N_SPEED, API_MAP_N_TORQUE, &e);
-    if (!st->map) {
+    bool need_map = false; /* only CA and ICA use the maps */
+    for (size_t i = 0; i < s->strategies.n; i++)
+        need_map = need_map || s->strategies.v[i] == API_CA || s->strategies.v[i] == API_ICA;
+    st->map = need_map ? alloc_map_create(&st->alloc.vehicle, API_MAP_N_SPEED, API_MAP_N_TORQUE, &e)
+                       : NULL;
+    if (need_map && !st->map) {
         setup_free(st);
         return api_fail_core(err, "", &e);
     }

@@ -168,6 +168,65 @@ check(other["key"] != mp["key"], "the key changes with the inputs")
 one = run_json(["map", spec_file({"preset": "quad-suv", "front": {"layout": "none"}})])
 check(one["single_axle"] is True and "note" in one, "a single-axle car says so")
 
+# simulate: the contract's names, --strategies, --traces, --csv
+sim = run_json(["simulate", spec_file({"preset": "model3-awd", "cycle": "udds"}), "--strategies", "ED,OPT", "--traces"])
+check(sorted(sim["results"]) == ["ED", "OPT"], "--strategies picks the strategies")
+r = sim["results"]["OPT"]
+for key in ("battery_energy_wh", "consumption_wh_per_km", "regen_energy_wh", "distance_km", "losses_wh",
+            "wall_energy_wh", "energy_balance_residual", "trace_miss_s", "range_km", "traces", "drivetrains"):
+    check(key in r, "simulate result has " + key)
+check(set(r["losses_wh"]) == {"motor", "inverter", "gearbox", "battery", "friction_brake", "rolling", "aero"},
+      "loss breakdown keys")
+check(len(r["traces"]["time_s"]) == 1370 and len(r["traces"]["soc"]) == 1370, "a trace sample per cycle sample")
+check(abs(r["distance_km"] - 11.9904) < 1e-3, "UDDS distance")
+check(abs(r["consumption_wh_per_km"] - r["battery_energy_wh"] / r["distance_km"]) < 1e-9, "consumption")
+check(abs(r["wall_energy_wh"] - r["energy_wh"]["internal"] / 0.9) < 1e-9, "wall energy over the charger")
+check(sim["savings_pct"]["OPT"]["vs_ED"] >= -1e-9, "OPT saves against ED")
+check(sim["spec"]["strategies"] == ["ED", "OPT"] and sim["spec"]["options"]["traces"] is True, "overrides echoed")
+rc, out, _ = run(["simulate", spec_file({"preset": "quad-suv", "cycle": "sc03"}), "--csv"])
+rows = out.strip().splitlines()
+check(rc == 0 and rows[0].startswith("strategy,battery_energy_wh") and len(rows) == 6, "--csv: a row per strategy")
+rc, _, err = run(["simulate", spec_file({"preset": "quad-suv"}), "--strategies", "ED,XX"])
+check(rc == 2 and "/strategies/1" in err, "a bad --strategies names its place")
+
+# batch: 200 specs, 5 of them bad, in 2 threads: 195 results and 5 errors in input order,
+# identical to one thread and to running them one by one
+d2 = tempfile.mkdtemp()
+jl = os.path.join(d2, "in.jsonl")
+short = {"time_s": [0, 10, 30, 40, 60], "speed_kmh": [0, 50, 50, 20, 0]}
+bad_at = {7, 33, 101, 150, 199}
+specs = []
+for i in range(200):
+    poly = {"motor": {"losses": {"model": "polynomial", "terms": [[0, 0, 100], [1, 0, 0.1], [0, 2, 0.02]]}}}
+    sp = {"preset": "quad-suv", "cycle": dict(short, name="c%d" % i), "strategies": ["ED", "SA"],
+          "vehicle": {"mass_kg": 2000 + 2 * i}, "front": {"drivetrain": poly}, "rear": {"drivetrain": poly}}
+    if i in bad_at:
+        sp["vehicle"]["mass_kg"] = -i
+    specs.append(sp)
+with open(jl, "w") as f:
+    for sp in specs:
+        f.write(json.dumps(sp) + "\n")
+outs = {}
+for jobs in ("2", "1"):
+    o = os.path.join(d2, "out%s.jsonl" % jobs)
+    rb = subprocess.run([EVT, "batch", jl, "--jobs", jobs, "--out", o], capture_output=True, text=True, timeout=300)
+    check(rb.returncode == 2, "batch with bad specs exits 2 (jobs %s)" % jobs)
+    check("200 specs, 195 ok, 5 failed" in rb.stderr, "batch summary line: " + rb.stderr.strip()[-80:])
+    outs[jobs] = [json.loads(l) for l in open(o) if l.strip()]
+lines = outs["2"]
+check(len(lines) == 200 and [l["index"] for l in lines] == list(range(200)), "200 lines in input order")
+check([i for i, l in enumerate(lines) if "error" in l] == sorted(bad_at), "errors where the bad specs were")
+check(lines == outs["1"], "2 threads give the same lines as 1")
+for i in (0, 58, 199 - 1):
+    one = run_json(["simulate", spec_file(specs[i])])
+    check(one["results"] == lines[i]["results"], "batch line %d equals its own simulate" % i)
+o = os.path.join(d2, "shard.csv")
+rb = subprocess.run([EVT, "batch", jl, "--shard", "1/4", "--out", o], capture_output=True, text=True, timeout=300)
+rows = open(o).read().strip().splitlines()
+check(rows[0].startswith("index,source,strategy"), "batch CSV header")
+n_bad = len([i for i in bad_at if i % 4 == 1])
+check(len(rows) == 1 + 2 * (50 - n_bad) + n_bad, "shard 1/4: 50 specs, %d of them bad" % n_bad)
+
 # errors: exit 2, one JSON object on stderr naming the path
 rc, out, err = run(["perf", spec_file({"preset": "quad-suv", "vehicle": {"mass_kg": -5}})])
 check(rc == 2 and out == "", "bad spec exit 2, nothing on stdout")
@@ -181,7 +240,7 @@ rc, _, _ = run(["frobnicate"])
 check(rc == 2, "unknown command exit 2")
 rc, _, _ = run([])
 check(rc == 2, "no command exit 2")
-for cmd in ("perf", "losses", "map", "cycles", "presets", "schema"):
+for cmd in ("simulate", "batch", "perf", "losses", "map", "cycles", "presets", "schema"):
     rc, out, _ = run([cmd, "--help"])
     check(rc == 0 and "usage: evtorque " + cmd in out, "%s --help" % cmd)
 rc, out, _ = run(["--help"])

@@ -1,0 +1,213 @@
+/*
+ * test_sim.c - the backward simulation's energy ledger (MODEL.md 5): rolling and aero energy
+ * over WLTC class 3b against a closed-form sum over the same steps; the ledger closes; an
+ * underpowered car misses the trace without NaN; SOC limits and the battery's charge limit.
+ */
+#include <stdlib.h>
+
+#include "check.h"
+#include "sim.h"
+
+static const double R_W = 0.36;
+
+static veh_params suv(void)
+{
+    return (veh_params){.mass_kg = 2250, .wheel_radius_m = R_W, .wheelbase_m = 2.66,
+                        .cg_to_front_m = 1.30, .cg_height_m = 0.60, .track_m = 1.62,
+                        .road_model = VEH_ROAD_COEFFICIENTS, .drag_coefficient = 0.35,
+                        .frontal_area_m2 = 2.55, .rolling_f0 = 0.010, .air_density_kg_m3 = 1.2,
+                        .inertia_front_kg_m2 = 2.2, .inertia_rear_kg_m2 = 2.2, .adhesion = 0.9};
+}
+
+static bat_params pack(void)
+{
+    return (bat_params){.cells_series = 96, .cells_parallel = 4, .cell_capacity_ah = 50, .n_ocv = 2,
+                        .ocv_soc = {0, 1}, .ocv_v = {3.5, 4.2}, .n_r0 = 2, .r0_soc = {0, 1},
+                        .r0_ohm = {0.0012, 0.0012}, .max_discharge_current_a = 1000,
+                        .max_charge_current_a = 400, .voltage_min_v = 250, .voltage_max_v = 420,
+                        .soc_min = 0.05, .soc_max = 1.0, .charge_efficiency = 0.9};
+}
+
+static dt_model *poly_dt(double peak_nm, double peak_w)
+{
+    const dt_spec s = {.motor = {.tech = MOT_PMSM, .ratings = {peak_nm, peak_w, 16000 * 2 * EV_PI / 60, peak_nm / 2, peak_w / 2, 1.0},
+                                 .kind = MOT_LOSS_POLYNOMIAL, .dc_voltage_v = 370,
+                                 .poly = {.n = 3, .i = {0, 1, 0}, .j = {0, 0, 2}, .k = {100, 0.1, 0.02}}},
+                       .inverter = {.model = INV_CONSTANT, .efficiency = 0.97},
+                       .gearbox = {10.5, 0.98, 0.04, 3.5e-5, false, 0.005},
+                       .wheel_radius_m = R_W};
+    return dt_model_create(&s, NULL);
+}
+
+typedef struct car {
+    veh_params veh;
+    bat_params bat;
+    dt_model *dt;
+    alloc_vehicle alloc;
+    alloc_map *map;
+    sim_config cfg;
+} car;
+
+static void car_init(car *c, double peak_nm, double peak_w)
+{
+    c->veh = suv();
+    c->bat = pack();
+    c->dt = poly_dt(peak_nm, peak_w);
+    c->alloc = (alloc_vehicle){.front = {c->dt, false}, .rear = {c->dt, false}, .front_ratio_min = 0.5,
+                               .regen_full_m_s = 10 / 3.6, .regen_min_m_s = 3 / 3.6,
+                               .stability_b_over_l = 1.36 / 2.66, .stability_h_over_l = 0.6 / 2.66};
+    c->map = alloc_map_create(&c->alloc, 21, 21, NULL);
+    c->cfg = (sim_config){&c->veh, &c->alloc, c->map, &c->bat, 0.9, 300.0, false, 0.0};
+}
+
+static void car_free(car *c)
+{
+    alloc_map_free(c->map);
+    dt_model_free(c->dt);
+}
+
+static void road_energy_matches_a_closed_form_sum_over_the_steps(void)
+{
+    car c;
+    car_init(&c, 200, 80000);
+    const cyc_trace *w = cyc_builtin_find("wltc_class3b");
+    sim_result r;
+    CHECK(sim_run(&c.cfg, w, ALLOC_ED, &r, NULL, NULL) == EV_OK);
+    double roll = 0, aero = 0, dist = 0;
+    for (size_t k = 0; k + 1 < w->n; k++) {
+        const double dt = w->time_s[k + 1] - w->time_s[k];
+        const double v = 0.5 * (w->speed_m_s[k] + w->speed_m_s[k + 1]);
+        dist += v * dt;
+        roll += v > 0 ? 0.010 * 2250 * 9.80665 * v * dt : 0.0;
+        aero += 0.5 * 1.2 * 0.35 * 2.55 * v * v * v * dt;
+    }
+    CHECK_NEAR_REL(r.rolling_j, roll, 1e-9);
+    CHECK_NEAR_REL(r.aero_j, aero, 1e-9);
+    CHECK_NEAR_REL(r.distance_m, dist, 1e-12);
+    CHECK_NEAR_ABS(r.kinetic_j, 0.0, 1e-6); /* starts and ends at rest */
+    CHECK_NEAR_REL(r.aux_j, 300.0 * 1800, 1e-12);
+    CHECK(fabs(r.residual) < 1e-12);
+    CHECK_NEAR_REL(r.internal_j, r.terminal_j + r.battery_j, 1e-9);
+    CHECK(r.trace_miss_s == 0.0 && !r.soc_min_reached);
+    car_free(&c);
+}
+
+static void grade_energy_is_m_g_h(void)
+{
+    car c;
+    car_init(&c, 200, 80000);
+    static const double t[] = {0, 10, 110, 120};
+    static const double v[] = {0, 10, 10, 0};
+    static double g[4];
+    for (int k = 0; k < 4; k++)
+        g[k] = atan(0.05);
+    const cyc_trace hill = {"hill", "", 4, t, v, g};
+    sim_result r;
+    CHECK(sim_run(&c.cfg, &hill, ALLOC_OPT, &r, NULL, NULL) == EV_OK);
+    /* 1100 m along a 5 % grade: height 1100 sin(atan 0.05) */
+    CHECK_NEAR_REL(r.potential_j, 2250 * 9.80665 * 1100 * sin(atan(0.05)), 1e-12);
+    CHECK(fabs(r.residual) < 1e-12);
+    car_free(&c);
+}
+
+static void an_underpowered_car_misses_the_trace_without_nan(void)
+{
+    car c;
+    car_init(&c, 60, 15000); /* 4 x 15 kW for a 2.25 t SUV on US06 */
+    sim_result r;
+    CHECK(sim_run(&c.cfg, cyc_builtin_find("us06"), ALLOC_CA, &r, NULL, NULL) == EV_OK);
+    CHECK(r.trace_miss_s > 0.0);
+    CHECK(r.unmet_j > 0.0);
+    CHECK(isfinite(r.terminal_j) && isfinite(r.residual) && fabs(r.residual) < 1e-9);
+    car_free(&c);
+}
+
+static void a_full_battery_takes_no_regen_and_says_so(void)
+{
+    car c;
+    car_init(&c, 200, 80000);
+    c.cfg.soc_initial = 0.99;
+    /* 20 m/s for 600 s down an 8 % grade: about 35 kW of regen fills the pack in ~75 s */
+    static double t[601], v[601], g[601];
+    for (int k = 0; k <= 600; k++) {
+        t[k] = k;
+        v[k] = 20.0;
+        g[k] = -atan(0.08);
+    }
+    const cyc_trace down = {"downhill", "", 601, t, v, g};
+    sim_result r;
+    CHECK(sim_run(&c.cfg, &down, ALLOC_ED, &r, NULL, NULL) == EV_OK);
+    CHECK(r.soc_max_reached);
+    CHECK(r.soc_end <= 1.0 + 1e-3);      /* at most one step past the window */
+    CHECK(r.friction_j > 0.5 * -r.potential_j); /* most of the descent went to the brakes */
+    CHECK(fabs(r.residual) < 1e-12);
+    car_free(&c);
+}
+
+static void regen_is_capped_by_the_charge_current_limit(void)
+{
+    car c;
+    car_init(&c, 200, 80000);
+    c.bat.max_charge_current_a = 20.0; /* 0.1 C: about 7.5 kW */
+    const cyc_trace *u = cyc_builtin_find("us06");
+    const size_t n = u->n;
+    double *cur = calloc(n, sizeof *cur);
+    sim_trace t = {.current_a = cur};
+    sim_result r;
+    CHECK(sim_run(&c.cfg, u, ALLOC_ED, &r, &t, NULL) == EV_OK);
+    double most_negative = 0.0;
+    for (size_t k = 0; k < n; k++)
+        most_negative = fmin(most_negative, cur[k]);
+    CHECK(r.regen_limited_s > 0.0);
+    CHECK(most_negative >= -20.0 * (1 + 1e-6));
+    CHECK(fabs(r.residual) < 1e-12);
+    free(cur);
+    car_free(&c);
+}
+
+static void forward_model_follows_the_cycle_and_agrees_with_backward(void)
+{
+    car c;
+    car_init(&c, 200, 80000);
+    const cyc_trace *w = cyc_builtin_find("wltc_class3b");
+    sim_result b, f;
+    CHECK(sim_run(&c.cfg, w, ALLOC_ICA, &b, NULL, NULL) == EV_OK);
+    c.cfg.forward = true;
+    c.cfg.dt_s = 0.01;
+    CHECK(sim_run(&c.cfg, w, ALLOC_ICA, &f, NULL, NULL) == EV_OK);
+    printf("  WLTC 3b battery energy: backward %.1f Wh, forward %.1f Wh; speed error rms %.3f, "
+           "max %.3f km/h\n", b.terminal_j / 3600, f.terminal_j / 3600,
+           3.6 * f.speed_error_rms_m_s, 3.6 * f.speed_error_max_m_s);
+    CHECK_NEAR_REL(f.terminal_j, b.terminal_j, 0.01);
+    CHECK(3.6 * f.speed_error_max_m_s <= 2.0); /* the cycle's usual +/-2 km/h tolerance */
+    CHECK(fabs(f.residual) < 1e-9);
+    CHECK(f.n_steps == 180000);
+    car_free(&c);
+}
+
+static void forward_model_reports_the_speed_error_of_an_underpowered_car(void)
+{
+    car c;
+    car_init(&c, 60, 15000);
+    c.cfg.forward = true;
+    c.cfg.dt_s = 0.01;
+    sim_result f;
+    CHECK(sim_run(&c.cfg, cyc_builtin_find("us06"), ALLOC_ED, &f, NULL, NULL) == EV_OK);
+    printf("  underpowered on US06, forward: trace missed %.1f s, speed error rms %.2f, max %.2f km/h\n",
+           f.trace_miss_s, 3.6 * f.speed_error_rms_m_s, 3.6 * f.speed_error_max_m_s);
+    CHECK(f.trace_miss_s > 0.0 && f.speed_error_max_m_s > 2.0 / 3.6);
+    CHECK(isfinite(f.speed_error_rms_m_s) && fabs(f.residual) < 1e-9);
+    car_free(&c);
+}
+
+int main(void)
+{
+    forward_model_reports_the_speed_error_of_an_underpowered_car();
+    road_energy_matches_a_closed_form_sum_over_the_steps();
+    grade_energy_is_m_g_h();
+    an_underpowered_car_misses_the_trace_without_nan();
+    a_full_battery_takes_no_regen_and_says_so();
+    regen_is_capped_by_the_charge_current_limit();
+    forward_model_follows_the_cycle_and_agrees_with_backward();
+    return CHECK_DONE();
+}
