@@ -32,6 +32,7 @@ test-sanitize: deps
 
 bench: build
 	$(BUILD)/bench_core
+	sh tools/bench_batch.sh $(BUILD)/evtorque
 
 run: build
 	$(BUILD)/evtorqued --bind 127.0.0.1 --port 8080

@@ -12,7 +12,7 @@
 
 #define SCAN_N       16   /* interior scan points of every minimisation in r */
 #define GOLDEN       0.6180339887498949
-#define R_TOL        1e-7
+#define R_TOL        1e-5 /* in r: the loss is flat at its minimum, so its error is ~1e-10 */
 #define TAU_SW_SCAN  64
 
 /* ---------- one wheel of an axle ---------- */

@@ -6,6 +6,9 @@
 #include "alloc.h"
 #include "api_map.h"
 #include "dt.h"
+#include "api_model.h"
+#include "api_sim.h"
+#include "sim.h"
 #include "veh.h"
 
 #include <stdio.h>
@@ -128,6 +131,63 @@ static double bench_maps(void)
     return sink;
 }
 
+/* us per simulation of WLTC class 3b, maps and models built once (as the daemon caches them). */
+static double bench_sim(const char *preset)
+{
+    char json[128];
+    snprintf(json, sizeof json, "{\"preset\": \"%s\"}", preset);
+    api_spec s;
+    api_error err;
+    if (api_spec_parse(json, strlen(json), &s, &err))
+        return 0.0;
+    api_alloc a;
+    api_alloc_init(&s, &a, &err);
+    alloc_map *m = alloc_map_create(&a.vehicle, API_MAP_N_SPEED, API_MAP_N_TORQUE, NULL);
+    veh_params veh;
+    bat_params bat;
+    api_spec_vehicle_params(&s, &veh);
+    api_battery_params(&s.battery, &bat);
+    sim_config cfg = {&veh, &a.vehicle, m, &bat, 0.9, 300.0, false, 0.0};
+    const cyc_trace *w = cyc_builtin_find("wltc_class3b");
+    static const char *const names[] = {"ED", "SA", "CA", "ICA", "OPT"};
+    double sink = 0.0, total = 0.0;
+    printf("simulation of WLTC class 3b (1800 steps), %s:", preset);
+    for (int st = ALLOC_ED; st <= ALLOC_OPT; st++) {
+        const int reps = st == ALLOC_OPT ? 5 : 50;
+        sim_result r;
+        const double t0 = now_s();
+        for (int k = 0; k < reps; k++) {
+            sim_run(&cfg, w, (alloc_strategy)st, &r, NULL, NULL);
+            sink += r.terminal_j;
+        }
+        const double us = (now_s() - t0) / reps * 1e6;
+        total += us;
+        printf(" %s %.0f us (%.0f ns/step)%s", names[st], us, us * 1e3 / 1800, st < ALLOC_OPT ? "," : "");
+    }
+    printf("; all five %.1f ms\n", total / 1e3);
+    cfg.forward = true;
+    cfg.dt_s = 0.01;
+    sim_result r;
+    double t0 = now_s();
+    sim_run(&cfg, w, ALLOC_ICA, &r, NULL, NULL);
+    printf("forward model at 0.01 s (180 000 steps), ICA, %s: %.1f ms\n", preset, (now_s() - t0) * 1e3);
+    sink += r.terminal_j;
+    /* a whole request: decode, drivetrain models, maps, five strategies, JSON */
+    t0 = now_s();
+    const int reps = 5;
+    for (int k = 0; k < reps; k++) {
+        cJSON *out = api_simulate_run(&s, &err);
+        sink += out ? 1.0 : 0.0;
+        cJSON_Delete(out);
+    }
+    printf("whole simulate request (models and maps built, five strategies), %s: %.1f ms\n", preset,
+           (now_s() - t0) / reps * 1e3);
+    alloc_map_free(m);
+    api_alloc_cleanup(&a);
+    api_spec_free(&s);
+    return sink;
+}
+
 int main(void)
 {
     api_spec spec;
@@ -165,6 +225,8 @@ int main(void)
            (t1 - t0) / n_acc * 1e6, n_acc);
     sink += bench_drivetrains();
     sink += bench_maps();
+    sink += bench_sim("quad-suv");
+    sink += bench_sim("model3-awd");
     api_spec_free(&spec);
     return sink > 0.0 ? 0 : 1;
 }
