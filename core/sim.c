@@ -81,8 +81,8 @@ static void hist_add(sim_axle *ax, double v, double tau, double dt)
     ax->hist_s[i][j] += dt;
 }
 
-/* Per-axle bookkeeping of one step (both sides: factor 2). */
-static void axle_account(sim_ctx *c, const alloc_result *r, double v, double dt)
+/* Per-axle bookkeeping of one side's result, counted mult times (2: both sides alike). */
+static void axle_account(sim_ctx *c, const alloc_result *r, double mult, double v, double dt)
 {
     const double w = v / c->cfg->veh->wheel_radius_m;
     const double loss[2] = {r->front_motor_w + r->front_inverter_w + r->front_gearbox_w,
@@ -93,19 +93,54 @@ static void axle_account(sim_ctx *c, const alloc_result *r, double v, double dt)
         if (!axles[k]->dt)
             continue;
         sim_axle *ax = &c->res->axle[k];
-        const double p = 2.0 * (tau[k] * w + loss[k]);
+        const double p = mult * (tau[k] * w + loss[k]);
         ax->energy_out_j += fmax(p, 0.0) * dt;
         ax->energy_in_j += fmax(-p, 0.0) * dt;
-        ax->loss_j += 2.0 * loss[k] * dt;
+        ax->loss_j += mult * loss[k] * dt;
         if (v > 0.0 && tau[k] == 0.0)
-            ax->idle_s += dt;
-        hist_add(ax, v, tau[k], dt);
+            ax->idle_s += 0.5 * mult * dt;
+        hist_add(ax, v, tau[k], 0.5 * mult * dt);
     }
 }
 
-/* One step from v0 to v1 over dt on grade: demand, allocation, battery, ledger. */
-static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade, step_out *o,
-                      ev_err *err)
+/* The two sides of one step: their demands, results and how many times each counts. */
+typedef struct sides {
+    int n;            /* 1: both sides alike (counted twice); 2: left and right differ */
+    double mult;
+    double tau[2];
+    alloc_result r[2];
+} sides;
+
+static ev_status allocate_sides(sim_ctx *c, double v, double tau_total, double yaw, double p_dis,
+                                double p_chg, sides *sd, ev_err *err)
+{
+    const double r_w = c->cfg->veh->wheel_radius_m;
+    sd->n = yaw != 0.0 ? 2 : 1;
+    sd->mult = sd->n == 2 ? 1.0 : 2.0;
+    sd->tau[0] = sd->tau[1] = 0.5 * tau_total;
+    if (sd->n == 2) {
+        const ev_status st = alloc_sides_for_yaw(c->cfg->alloc, tau_total, yaw, c->cfg->veh->track_m,
+                                                 r_w, &sd->tau[0], &sd->tau[1], err);
+        if (st != EV_OK)
+            return st;
+    }
+    const bool too_fast = v > c->v_dt_max;
+    for (int k = 0; k < sd->n; k++) {
+        const double t = too_fast && sd->tau[k] > 0.0 ? 0.0 : sd->tau[k];
+        const ev_status st = allocate(c, too_fast ? c->v_dt_max : v, t, p_dis, p_chg, &sd->r[k], err);
+        if (st != EV_OK)
+            return st;
+        sd->r[k].capped = sd->r[k].capped || (too_fast && sd->tau[k] > 0.0);
+    }
+    return EV_OK;
+}
+
+/* Sum of a side field over the step, both sides counted. */
+#define SIDES_SUM(sd, field) ((sd)->mult * ((sd)->r[0].field + ((sd)->n == 2 ? (sd)->r[1].field : 0.0)))
+
+/* One step from v0 to v1 over dt on grade with yaw moment: demand, allocation, battery, ledger. */
+static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade, double yaw,
+                      step_out *o, ev_err *err)
 {
     const sim_config *cfg = c->cfg;
     sim_result *res = c->res;
@@ -113,33 +148,39 @@ static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade,
     veh_road_load rl;
     veh_road_load_eval(cfg->veh, v, grade, &rl);
     const double force = c->m_eff * a + veh_road_load_total_n(&rl);
-    const double tau = 0.5 * force * r_w;
+    const double tau = force * r_w; /* total wheel torque */
     double p_dis, p_chg;
     bat_power_limits(cfg->bat, &c->bat, &p_dis, &p_chg);
     res->soc_min_reached = res->soc_min_reached || (tau > 0.0 && p_dis <= 0.0);
     res->soc_max_reached = res->soc_max_reached || (tau < 0.0 && p_chg <= 0.0);
-    const bool too_fast = v > c->v_dt_max;
-    alloc_result r;
-    ev_status st = allocate(c, too_fast ? c->v_dt_max : v, too_fast && tau > 0.0 ? 0.0 : tau,
-                            p_dis, p_chg, &r, err);
+    sides sd;
+    ev_status st = allocate_sides(c, v, tau, yaw, p_dis, p_chg, &sd, err);
     if (st != EV_OK)
         return st;
-    const double p_term = 2.0 * r.power_elec_w + cfg->aux_power_w;
+    const double p_term = SIDES_SUM(&sd, power_elec_w) + cfg->aux_power_w;
     bat_point bp;
     st = bat_current_for_power(cfg->bat, &c->bat, p_term, &bp, NULL, err);
     if (st != EV_OK)
         return st;
     const double w = v / r_w;
-    const bool capped = r.capped || (too_fast && tau > 0.0);
-    const double unmet = tau > 0.0 ? 2.0 * (tau - r.delivered_nm) * w * dt : 0.0;
+    double unmet = 0.0, friction = 0.0;
+    bool capped = false, limited = false;
+    for (int k = 0; k < sd.n; k++) {
+        const double miss = sd.tau[k] - sd.r[k].delivered_nm;
+        unmet += sd.tau[k] > 0.0 ? sd.mult * miss * w * dt : 0.0;
+        friction += sd.tau[k] < 0.0 ? -sd.mult * miss * w * dt : 0.0;
+        capped = capped || sd.r[k].capped;
+        limited = limited || sd.r[k].regen_limited;
+        axle_account(c, &sd.r[k], sd.mult, v, dt);
+    }
     res->terminal_j += p_term * dt;
     res->internal_j += bp.ocv_v * bp.current_a * dt;
     res->battery_j += bp.loss_w * dt;
-    res->regen_j += fmax(-2.0 * r.power_elec_w, 0.0) * dt;
-    res->motor_j += 2.0 * (r.front_motor_w + r.rear_motor_w) * dt;
-    res->inverter_j += 2.0 * (r.front_inverter_w + r.rear_inverter_w) * dt;
-    res->gearbox_j += 2.0 * (r.front_gearbox_w + r.rear_gearbox_w) * dt;
-    res->friction_j += (tau < 0.0 ? -2.0 * (tau - r.delivered_nm) * w : 0.0) * dt;
+    res->regen_j += fmax(-SIDES_SUM(&sd, power_elec_w), 0.0) * dt;
+    res->motor_j += (SIDES_SUM(&sd, front_motor_w) + SIDES_SUM(&sd, rear_motor_w)) * dt;
+    res->inverter_j += (SIDES_SUM(&sd, front_inverter_w) + SIDES_SUM(&sd, rear_inverter_w)) * dt;
+    res->gearbox_j += (SIDES_SUM(&sd, front_gearbox_w) + SIDES_SUM(&sd, rear_gearbox_w)) * dt;
+    res->friction_j += friction;
     res->rolling_j += rl.roll_n * v * dt;
     res->aero_j += rl.aero_n * v * dt;
     res->kinetic_j += c->m_eff * a * v * dt;
@@ -148,14 +189,16 @@ static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade,
     res->unmet_j += unmet;
     res->distance_m += v * dt;
     res->trace_miss_s += capped ? dt : 0.0;
-    res->regen_limited_s += r.regen_limited ? dt : 0.0;
-    axle_account(c, &r, v, dt);
+    res->regen_limited_s += limited ? dt : 0.0;
     bat_state_step(cfg->bat, &c->bat, bp.current_a, dt);
-    *o = (step_out){r.front_nm, r.rear_nm, r.r,
-                    2.0 * (r.front_motor_w + r.rear_motor_w),
-                    2.0 * (r.front_inverter_w + r.rear_inverter_w),
-                    2.0 * (r.front_gearbox_w + r.rear_gearbox_w), bp.loss_w, bp.current_a,
-                    force - (tau > 0.0 ? 2.0 * (tau - r.delivered_nm) / r_w : 0.0)};
+    const double half = 0.5 * sd.mult;
+    *o = (step_out){half * (sd.r[0].front_nm + (sd.n == 2 ? sd.r[1].front_nm : 0.0)),
+                    half * (sd.r[0].rear_nm + (sd.n == 2 ? sd.r[1].rear_nm : 0.0)),
+                    sd.n == 2 ? 0.5 * (sd.r[0].r + sd.r[1].r) : sd.r[0].r,
+                    SIDES_SUM(&sd, front_motor_w) + SIDES_SUM(&sd, rear_motor_w),
+                    SIDES_SUM(&sd, front_inverter_w) + SIDES_SUM(&sd, rear_inverter_w),
+                    SIDES_SUM(&sd, front_gearbox_w) + SIDES_SUM(&sd, rear_gearbox_w), bp.loss_w,
+                    bp.current_a, force - unmet / (v * dt > 0.0 ? v * dt : 1.0)};
     return EV_OK;
 }
 
@@ -178,6 +221,11 @@ static double grade_at(const cyc_trace *cyc, size_t k)
     return cyc->grade_rad ? 0.5 * (cyc->grade_rad[k] + cyc->grade_rad[k + 1]) : 0.0;
 }
 
+static double yaw_at(const sim_config *cfg, size_t k)
+{
+    return cfg->yaw_moment_nm ? 0.5 * (cfg->yaw_moment_nm[k] + cfg->yaw_moment_nm[k + 1]) : 0.0;
+}
+
 static ev_status run_backward(sim_ctx *c, const cyc_trace *cyc, sim_trace *t, ev_err *err)
 {
     step_out o = {0};
@@ -185,7 +233,7 @@ static ev_status run_backward(sim_ctx *c, const cyc_trace *cyc, sim_trace *t, ev
         const double dt = cyc->time_s[k + 1] - cyc->time_s[k];
         trace_put(t, k, cyc->time_s[k], cyc->speed_m_s[k], &o, &c->bat);
         const ev_status st = step(c, cyc->speed_m_s[k], cyc->speed_m_s[k + 1], dt,
-                                  grade_at(cyc, k), &o, err);
+                                  grade_at(cyc, k), yaw_at(c->cfg, k), &o, err);
         if (st != EV_OK)
             return st;
     }
@@ -244,7 +292,9 @@ static ev_status run_forward(sim_ctx *c, const cyc_trace *cyc, sim_trace *t, ev_
             v1 = fmax(v + h * (f_cmd - veh_road_load_total_n(&r2)) / c->m_eff, 0.0);
         }
         trace_put(t, k, time, v, &o, &c->bat);
-        const ev_status st = step(c, v, v1, h, grade, &o, err);
+        const double u = (time - cyc->time_s[seg]) / (cyc->time_s[seg + 1] - cyc->time_s[seg]);
+        const double yaw = cfg->yaw_moment_nm ? cfg->yaw_moment_nm[seg] + u * (cfg->yaw_moment_nm[seg + 1] - cfg->yaw_moment_nm[seg]) : 0.0;
+        const ev_status st = step(c, v, v1, h, grade, yaw, &o, err);
         if (st != EV_OK)
             return st;
         if (f_want > f_max)

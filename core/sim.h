@@ -32,6 +32,7 @@ typedef struct sim_config {
     const bat_params *bat;
     double soc_initial;
     double aux_power_w;
+    const double *yaw_moment_nm; /* per cycle sample, or NULL: straight line (torque vectoring) */
     bool forward;                /* forward model with a PI driver at dt_s */
     double dt_s;                 /* forward step (default 0.01 s) */
 } sim_config;

@@ -26,13 +26,15 @@ static int unknown_cycle(const cJSON *item, const char *path, api_error *err)
                     path, api_value_repr(item, v, sizeof v), list);
 }
 
-static int alloc_arrays(api_cycle *c, size_t n, bool grade, const char *path, api_error *err)
+static int alloc_arrays(api_cycle *c, size_t n, bool grade, bool yaw, const char *path,
+                        api_error *err)
 {
     c->n = n;
     c->time_s = calloc(n, sizeof *c->time_s);
     c->speed_m_s = calloc(n, sizeof *c->speed_m_s);
     c->grade_rad = grade ? calloc(n, sizeof *c->grade_rad) : NULL;
-    if (!c->time_s || !c->speed_m_s || (grade && !c->grade_rad))
+    c->yaw_nm = yaw ? calloc(n, sizeof *c->yaw_nm) : NULL;
+    if (!c->time_s || !c->speed_m_s || (grade && !c->grade_rad) || (yaw && !c->yaw_nm))
         return api_fail(err, 500, "out_of_memory", path, "out of memory for %zu samples", n);
     return 0;
 }
@@ -106,11 +108,20 @@ static int cycle_from_arrays(const cJSON *obj, api_cycle *c, const char *path, a
                         api_path_join(tpath, sizeof tpath, path, "time_s"),
                         "%s: %zu samples, expected 2 to %u", tpath, n, CYC_N_MAX);
     const bool grade = cJSON_GetObjectItemCaseSensitive(obj, "grade_pct") != NULL;
-    if (alloc_arrays(c, n, grade, path, err) ||
+    const bool yaw = cJSON_GetObjectItemCaseSensitive(obj, "yaw_moment_nm") != NULL;
+    if (alloc_arrays(c, n, grade, yaw, path, err) ||
         cycle_array(obj, "time_s", n, identity, c->time_s, path, err) ||
         cycle_array(obj, "speed_kmh", n, ev_kmh_to_m_s, c->speed_m_s, path, err) ||
-        (grade && cycle_array(obj, "grade_pct", n, grade_to_rad, c->grade_rad, path, err)))
+        (grade && cycle_array(obj, "grade_pct", n, grade_to_rad, c->grade_rad, path, err)) ||
+        (yaw && cycle_array(obj, "yaw_moment_nm", n, identity, c->yaw_nm, path, err)))
         return -1;
+    for (size_t k = 0; yaw && k < n; k++)
+        if (fabs(c->yaw_nm[k]) > 1e5) {
+            char p[256], q[256];
+            return api_fail(err, 422, "out_of_range",
+                            api_path_index(p, sizeof p, api_path_join(q, sizeof q, path, "yaw_moment_nm"), k),
+                            "%s: %g N m is outside [-100000, 100000]", p, c->yaw_nm[k]);
+        }
     return validate_trace(c, path, err);
 }
 
@@ -154,10 +165,10 @@ static int csv_number(const char *s, const char *end, double *out)
 }
 
 typedef struct csv_cols {
-    int time, speed, grade, count;
+    int time, speed, grade, yaw, count;
 } csv_cols;
 
-static int csv_row(const char *line, const char *end, const csv_cols *cols, double v[3])
+static int csv_row(const char *line, const char *end, const csv_cols *cols, double v[4])
 {
     int col = 0;
     const char *s = line;
@@ -187,7 +198,7 @@ static int cycle_from_csv(const char *text, api_cycle *c, const char *path, api_
     const char *nl = memchr(text, '\n', len);
     const size_t hlen = nl ? (size_t)(nl - text) : len;
     csv_cols cols = {header_column(text, hlen, "time_s"), header_column(text, hlen, "speed_kmh"),
-                     header_column(text, hlen, "grade_pct"), 1};
+                     header_column(text, hlen, "grade_pct"), header_column(text, hlen, "yaw_moment_nm"), 1};
     for (size_t i = 0; i < hlen; i++)
         cols.count += text[i] == ',';
     if (cols.time < 0 || cols.speed < 0)
@@ -198,7 +209,7 @@ static int cycle_from_csv(const char *text, api_cycle *c, const char *path, api_
     size_t rows = 0;
     for (size_t i = hlen; i < len; i++)
         rows += text[i] == '\n';
-    if (alloc_arrays(c, rows + 1, cols.grade >= 0, path, err))
+    if (alloc_arrays(c, rows + 1, cols.grade >= 0, cols.yaw >= 0, path, err))
         return -1;
     size_t n = 0, lineno = 1;
     for (const char *line = nl ? nl + 1 : text + len; line < text + len; lineno++) {
@@ -206,7 +217,7 @@ static int cycle_from_csv(const char *text, api_cycle *c, const char *path, api_
         if (!end)
             end = text + len;
         if (strspn(line, " \t\r") < (size_t)(end - line)) {
-            double v[3] = {0, 0, 0};
+            double v[4] = {0, 0, 0, 0};
             if (csv_row(line, end, &cols, v))
                 return api_fail(err, 422, "bad_csv", path,
                                 "%s: line %zu: expected %d "
@@ -216,6 +227,8 @@ static int cycle_from_csv(const char *text, api_cycle *c, const char *path, api_
             c->speed_m_s[n] = ev_kmh_to_m_s(v[1]);
             if (c->grade_rad)
                 c->grade_rad[n] = ev_grade_pct_to_rad(v[2]);
+            if (c->yaw_nm)
+                c->yaw_nm[n] = v[3];
             n++;
         }
         line = end + 1;
@@ -230,18 +243,21 @@ static cJSON *cycle_norm(const api_cycle *c)
           *v = cJSON_AddArrayToObject(o, "speed_kmh");
     cJSON_AddStringToObject(o, "name", c->name);
     cJSON *g = c->grade_rad ? cJSON_AddArrayToObject(o, "grade_pct") : NULL;
+    cJSON *y = c->yaw_nm ? cJSON_AddArrayToObject(o, "yaw_moment_nm") : NULL;
     for (size_t k = 0; k < c->n; k++) {
         cJSON_AddItemToArray(t, cJSON_CreateNumber(c->time_s[k]));
         cJSON_AddItemToArray(v, cJSON_CreateNumber(ev_m_s_to_kmh(c->speed_m_s[k])));
         if (g)
             cJSON_AddItemToArray(g, cJSON_CreateNumber(ev_grade_rad_to_pct(c->grade_rad[k])));
+        if (y)
+            cJSON_AddItemToArray(y, cJSON_CreateNumber(c->yaw_nm[k]));
     }
     return o;
 }
 
 static int check_cycle_keys(const cJSON *item, const char *path, api_error *err)
 {
-    static const char *const keys[] = {"name", "time_s", "speed_kmh", "grade_pct", "csv"};
+    static const char *const keys[] = {"name", "time_s", "speed_kmh", "grade_pct", "yaw_moment_nm", "csv"};
     for (const cJSON *k = item->child; k; k = k->next) {
         bool ok = false;
         for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++)
@@ -250,7 +266,7 @@ static int check_cycle_keys(const cJSON *item, const char *path, api_error *err)
         if (!ok)
             return api_fail(err, 422, "unknown_key", api_path_join(p, sizeof p, path, k->string),
                             "unknown key \"%s\" in %s; expected one of: name, time_s, speed_kmh, "
-                            "grade_pct, csv",
+                            "grade_pct, yaw_moment_nm, csv",
                             k->string, path);
     }
     return 0;

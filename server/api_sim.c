@@ -23,7 +23,8 @@ typedef struct sim_setup {
     veh_params veh;
     bat_params bat;
     cyc_trace cycle;             /* possibly resampled */
-    double *rs_t, *rs_v, *rs_g;  /* resampling buffers */
+    const double *yaw;           /* yaw moment per cycle sample, or NULL */
+    double *rs_t, *rs_v, *rs_g, *rs_y; /* resampling buffers */
 } sim_setup;
 
 static void setup_free(sim_setup *s)
@@ -33,6 +34,7 @@ static void setup_free(sim_setup *s)
     free(s->rs_t);
     free(s->rs_v);
     free(s->rs_g);
+    free(s->rs_y);
 }
 
 /* The cycle at options.dt_s when that is finer than its own sample interval. */
@@ -44,6 +46,7 @@ static int setup_cycle(const api_spec *s, sim_setup *st, api_error *err)
     for (size_t k = 0; k + 1 < c.n; k++)
         min_dt = fmin(min_dt, c.time_s[k + 1] - c.time_s[k]);
     st->cycle = c;
+    st->yaw = s->cycle.builtin ? NULL : s->cycle.yaw_nm;
     if (s->options.model == 1 || !(s->options.dt_s < min_dt * (1.0 - 1e-9)))
         return 0;
     const size_t n = cyc_resample_count(&c, s->options.dt_s);
@@ -55,6 +58,19 @@ static int setup_cycle(const api_spec *s, sim_setup *st, api_error *err)
         cyc_resample(&c, s->options.dt_s, st->rs_t, st->rs_v, st->rs_g, n, &st->cycle, &e) != EV_OK)
         return api_fail(err, 422, "out_of_range", "/options/dt_s",
                         "/options/dt_s: %g s gives too many steps for this cycle", s->options.dt_s);
+    if (st->yaw) { /* resample the yaw moment the same way (it rides in the grade slot) */
+        const cyc_trace y = {c.name, c.title, c.n, c.time_s, c.speed_m_s, st->yaw};
+        double *tt = calloc(n, sizeof(double)), *vv = calloc(n, sizeof(double));
+        st->rs_y = calloc(n, sizeof(double));
+        cyc_trace out;
+        const bool ok = tt && vv && st->rs_y &&
+                        cyc_resample(&y, s->options.dt_s, tt, vv, st->rs_y, n, &out, &e) == EV_OK;
+        free(tt);
+        free(vv);
+        if (!ok)
+            return api_fail(err, 500, "out_of_memory", "", "out of memory resampling the cycle");
+        st->yaw = st->rs_y;
+    }
     return 0;
 }
 
@@ -190,7 +206,8 @@ static int run_one(const api_spec *s, const sim_setup *st, api_strategy k, cJSON
 {
     const sim_config cfg = {.veh = &st->veh, .alloc = &st->alloc.vehicle, .map = st->map,
                             .bat = &st->bat, .soc_initial = s->battery.soc_initial,
-                            .aux_power_w = s->vehicle.aux_power_w, .forward = s->options.model == 1,
+                            .aux_power_w = s->vehicle.aux_power_w, .yaw_moment_nm = st->yaw,
+                            .forward = s->options.model == 1,
                             .dt_s = s->options.dt_s < 1.0 ? s->options.dt_s : 0.01};
     const size_t n = sim_step_count(&cfg, &st->cycle) + 1;
     sim_trace t = {0};
@@ -208,7 +225,7 @@ static int run_one(const api_spec *s, const sim_setup *st, api_strategy k, cJSON
     ev_err e;
     if (sim_run(&cfg, &st->cycle, core_strategy[k], &r, buf ? &t : NULL, &e) != EV_OK) {
         free(buf);
-        return api_fail_core(err, "", &e);
+        return api_fail_core(err, strcmp(e.field, "yaw_nm") ? "" : "/cycle/yaw_moment_nm", &e);
     }
     cJSON *o = result_json(s, st, &r);
     if (buf)

@@ -919,7 +919,7 @@ static const api_fdesc spec_fields[] = {
             "\"items\": {\"type\": \"number\"}}, \"grade_pct\": {\"type\": \"array\", \"items\": "
             "{\"type\": \"number\"}}, \"csv\": {\"type\": \"string\"}}}], \"default\": "
             "\"wltc_class3b\"}",
-            "a built-in cycle name, arrays of time, speed and optional grade, or CSV text"),
+            "a built-in cycle name, arrays of time, speed and optional grade and yaw moment, or CSV text"),
     SPECIAL("strategies", api_spec, strategies, dec_strategies,
             "{\"type\": \"array\", \"items\": {\"enum\": [\"ED\", \"SA\", \"CA\", \"ICA\", "
             "\"OPT\"]}, \"minItems\": 1, \"uniqueItems\": true, \"default\": [\"ED\", \"SA\", "
@@ -1130,7 +1130,8 @@ void api_spec_free(api_spec *s)
     free(s->cycle.time_s);
     free(s->cycle.speed_m_s);
     free(s->cycle.grade_rad);
-    s->cycle.time_s = s->cycle.speed_m_s = s->cycle.grade_rad = NULL;
+    free(s->cycle.yaw_nm);
+    s->cycle.time_s = s->cycle.speed_m_s = s->cycle.grade_rad = s->cycle.yaw_nm = NULL;
     cJSON_Delete(s->normalized);
     s->normalized = NULL;
 }

@@ -135,6 +135,7 @@ typedef struct api_cycle {
     const cyc_trace *builtin;
     size_t n; /* user traces: owned arrays below (SI) */
     double *time_s, *speed_m_s, *grade_rad;
+    double *yaw_nm;      /* yaw moment demand per sample (torque vectoring), or NULL */
 } api_cycle;
 
 enum { API_STRATEGY_MAX = 5 };

@@ -326,6 +326,7 @@ static int cycle_file(const char *path, bool csv)
     free(cyc.time_s);
     free(cyc.speed_m_s);
     free(cyc.grade_rad);
+    free(cyc.yaw_nm);
     return rc;
 }
 

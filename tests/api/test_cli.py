@@ -189,6 +189,12 @@ check(rc == 0 and rows[0].startswith("strategy,battery_energy_wh") and len(rows)
 rc, _, err = run(["simulate", spec_file({"preset": "quad-suv"}), "--strategies", "ED,XX"])
 check(rc == 2 and "/strategies/1" in err, "a bad --strategies names its place")
 
+yaw = {"time_s": [0, 10, 20, 30], "speed_kmh": [0, 40, 40, 0], "yaw_moment_nm": [0, 500, -500, 0]}
+tv = run_json(["simulate", spec_file({"preset": "quad-suv", "cycle": yaw, "strategies": ["ED"]})])
+check(tv["spec"]["cycle"]["yaw_moment_nm"] == [0, 500, -500, 0], "yaw moment echoed")
+rc, _, err = run(["simulate", spec_file({"preset": "model3-awd", "cycle": yaw, "strategies": ["ED"]})])
+check(rc == 2 and "/cycle/yaw_moment_nm" in err, "no torque vectoring through a differential")
+
 # batch: 200 specs, 5 of them bad, in 2 threads: 195 results and 5 errors in input order,
 # identical to one thread and to running them one by one
 d2 = tempfile.mkdtemp()

@@ -147,7 +147,7 @@ static double bench_sim(const char *preset)
     bat_params bat;
     api_spec_vehicle_params(&s, &veh);
     api_battery_params(&s.battery, &bat);
-    sim_config cfg = {&veh, &a.vehicle, m, &bat, 0.9, 300.0, false, 0.0};
+    sim_config cfg = {&veh, &a.vehicle, m, &bat, 0.9, 300.0, NULL, false, 0.0};
     const cyc_trace *w = cyc_builtin_find("wltc_class3b");
     static const char *const names[] = {"ED", "SA", "CA", "ICA", "OPT"};
     double sink = 0.0, total = 0.0;

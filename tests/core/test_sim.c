@@ -57,7 +57,7 @@ static void car_init(car *c, double peak_nm, double peak_w)
                                .regen_full_m_s = 10 / 3.6, .regen_min_m_s = 3 / 3.6,
                                .stability_b_over_l = 1.36 / 2.66, .stability_h_over_l = 0.6 / 2.66};
     c->map = alloc_map_create(&c->alloc, 21, 21, NULL);
-    c->cfg = (sim_config){&c->veh, &c->alloc, c->map, &c->bat, 0.9, 300.0, false, 0.0};
+    c->cfg = (sim_config){&c->veh, &c->alloc, c->map, &c->bat, 0.9, 300.0, NULL, false, 0.0};
 }
 
 static void car_free(car *c)
@@ -200,8 +200,35 @@ static void forward_model_reports_the_speed_error_of_an_underpowered_car(void)
     car_free(&c);
 }
 
+static void a_yaw_moment_costs_energy_and_keeps_the_ledger_closed(void)
+{
+    car c;
+    car_init(&c, 200, 80000);
+    const cyc_trace *u = cyc_builtin_find("udds");
+    double *zero = calloc(u->n, sizeof *zero), *yaw = calloc(u->n, sizeof *yaw);
+    for (size_t k = 0; k < u->n; k++)
+        yaw[k] = 800.0 * sin(0.05 * (double)k); /* a slalom of +/-800 N m */
+    sim_result straight, z, tv;
+    CHECK(sim_run(&c.cfg, u, ALLOC_ICA, &straight, NULL, NULL) == EV_OK);
+    c.cfg.yaw_moment_nm = zero;
+    CHECK(sim_run(&c.cfg, u, ALLOC_ICA, &z, NULL, NULL) == EV_OK);
+    CHECK(z.terminal_j == straight.terminal_j); /* a zero yaw moment changes nothing */
+    c.cfg.yaw_moment_nm = yaw;
+    CHECK(sim_run(&c.cfg, u, ALLOC_ICA, &tv, NULL, NULL) == EV_OK);
+    CHECK(tv.terminal_j > straight.terminal_j); /* unequal sides lose more (convex losses) */
+    CHECK_NEAR_REL(tv.rolling_j, straight.rolling_j, 1e-12);
+    CHECK(fabs(tv.residual) < 1e-12);
+    c.alloc.rear.shared = true; /* an open differential cannot vectorise */
+    ev_err e;
+    CHECK(sim_run(&c.cfg, u, ALLOC_ICA, &tv, NULL, &e) == EV_EINVAL && !strcmp(e.field, "yaw_nm"));
+    free(zero);
+    free(yaw);
+    car_free(&c);
+}
+
 int main(void)
 {
+    a_yaw_moment_costs_energy_and_keeps_the_ledger_closed();
     forward_model_reports_the_speed_error_of_an_underpowered_car();
     road_energy_matches_a_closed_form_sum_over_the_steps();
     grade_energy_is_m_g_h();
