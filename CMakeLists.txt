@@ -69,8 +69,13 @@ target_link_libraries(evapi PUBLIC evcore PkgConfig::CJSON PkgConfig::NETTLE PRI
 find_package(Threads REQUIRED)
 add_executable(evtorque server/cli_main.c server/cli_cmds.c server/cli_batch.c)
 target_link_libraries(evtorque PRIVATE evapi Threads::Threads ev_flags)
+pkg_check_modules(MHD REQUIRED IMPORTED_TARGET libmicrohttpd)
+pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
+add_library(evsrv STATIC server/srv_http.c server/srv_routes.c server/srv_cache.c
+  server/srv_pool.c server/srv_jobs.c server/srv_metrics.c)
+target_link_libraries(evsrv PUBLIC evapi PkgConfig::MHD PkgConfig::SQLITE Threads::Threads PRIVATE ev_flags)
 add_executable(evtorqued server/srv_main.c)
-target_link_libraries(evtorqued PRIVATE evapi ev_flags)
+target_link_libraries(evtorqued PRIVATE evsrv ev_flags)
 
 # Tests: one executable per core module, the JSON layer, and the CLI contract.
 enable_testing()

@@ -173,6 +173,15 @@ cJSON *api_map_run(const api_spec *s, api_error *err)
         api_fail_core(err, "", &e);
         return NULL;
     }
+    cJSON *out = api_map_json(s, &a, m);
+    alloc_map_free(m);
+    api_alloc_cleanup(&a);
+    return out;
+}
+
+cJSON *api_map_json(const api_spec *s, const api_alloc *models, const alloc_map *m)
+{
+    const api_alloc a = *models;
     cJSON *out = cJSON_CreateObject();
     char key[65];
     api_map_key(s, key);
@@ -187,7 +196,5 @@ cJSON *api_map_run(const api_spec *s, api_error *err)
     cJSON_AddItemToObject(out, "traction", tr);
     cJSON_AddItemToObject(out, "braking", br);
     cJSON_AddItemToObject(out, "spec", cJSON_Duplicate(s->normalized, 1));
-    alloc_map_free(m);
-    api_alloc_cleanup(&a);
     return out;
 }

@@ -35,4 +35,7 @@ void api_map_key(const api_spec *s, char key_out[65]);
 /* Ownership: returns a new cJSON, or NULL with err set. */
 cJSON *api_map_run(const api_spec *s, api_error *err);
 
+/* The map JSON from models and a map built beforehand. Ownership: a new cJSON. */
+cJSON *api_map_json(const api_spec *s, const api_alloc *models, const alloc_map *m);
+
 #endif

@@ -18,8 +18,10 @@
 #define WH(j) ((j) / 3600.0)
 
 typedef struct sim_setup {
-    api_alloc alloc;
+    api_alloc alloc;           /* owned when built here */
     alloc_map *map;
+    const api_alloc *va;       /* the models in use (owned or shared) */
+    const alloc_map *vmap;
     veh_params veh;
     bat_params bat;
     cyc_trace cycle;             /* possibly resampled */
@@ -74,20 +76,29 @@ static int setup_cycle(const api_spec *s, sim_setup *st, api_error *err)
     return 0;
 }
 
-static int setup(const api_spec *s, sim_setup *st, api_error *err)
+/* Models (drivetrains and maps) from a cache, or built here. */
+static int setup(const api_spec *s, const api_alloc *shared, const alloc_map *shared_map,
+                 sim_setup *st, api_error *err)
 {
     memset(st, 0, sizeof *st);
-    if (api_alloc_init(s, &st->alloc, err))
-        return -1;
     ev_err e;
-    bool need_map = false; /* only CA and ICA use the maps */
-    for (size_t i = 0; i < s->strategies.n; i++)
-        need_map = need_map || s->strategies.v[i] == API_CA || s->strategies.v[i] == API_ICA;
-    st->map = need_map ? alloc_map_create(&st->alloc.vehicle, API_MAP_N_SPEED, API_MAP_N_TORQUE, &e)
-                       : NULL;
-    if (need_map && !st->map) {
-        setup_free(st);
-        return api_fail_core(err, "", &e);
+    if (shared) {
+        st->va = shared;
+        st->vmap = shared_map;
+    } else {
+        if (api_alloc_init(s, &st->alloc, err))
+            return -1;
+        st->va = &st->alloc;
+        bool need_map = false; /* only CA and ICA use the maps */
+        for (size_t i = 0; i < s->strategies.n; i++)
+            need_map = need_map || s->strategies.v[i] == API_CA || s->strategies.v[i] == API_ICA;
+        st->map = need_map ? alloc_map_create(&st->alloc.vehicle, API_MAP_N_SPEED, API_MAP_N_TORQUE, &e)
+                           : NULL;
+        if (need_map && !st->map) {
+            setup_free(st);
+            return api_fail_core(err, "", &e);
+        }
+        st->vmap = st->map;
     }
     api_spec_vehicle_params(s, &st->veh);
     api_battery_params(&s->battery, &st->bat);
@@ -195,7 +206,7 @@ static cJSON *result_json(const api_spec *s, const sim_setup *st, const sim_resu
         cJSON_AddNumberToObject(o, "speed_error_rms_kmh", 3.6 * r->speed_error_rms_m_s);
         cJSON_AddNumberToObject(o, "speed_error_max_kmh", 3.6 * r->speed_error_max_m_s);
     }
-    cJSON_AddItemToObject(o, "drivetrains", drivetrains_json(r, &st->alloc));
+    cJSON_AddItemToObject(o, "drivetrains", drivetrains_json(r, st->va));
     return o;
 }
 
@@ -204,7 +215,7 @@ static const alloc_strategy core_strategy[] = {ALLOC_ED, ALLOC_SA, ALLOC_CA, ALL
 static int run_one(const api_spec *s, const sim_setup *st, api_strategy k, cJSON *results,
                    cJSON *energies, api_error *err)
 {
-    const sim_config cfg = {.veh = &st->veh, .alloc = &st->alloc.vehicle, .map = st->map,
+    const sim_config cfg = {.veh = &st->veh, .alloc = &st->va->vehicle, .map = st->vmap,
                             .bat = &st->bat, .soc_initial = s->battery.soc_initial,
                             .aux_power_w = s->vehicle.aux_power_w, .yaw_moment_nm = st->yaw,
                             .forward = s->options.model == 1,
@@ -254,8 +265,18 @@ static cJSON *savings(const cJSON *energies)
 
 cJSON *api_simulate_run(const api_spec *s, api_error *err)
 {
+    return api_simulate_with(s, NULL, NULL, err);
+}
+
+cJSON *api_simulate_with(const api_spec *s, const api_alloc *models, const alloc_map *map,
+                         api_error *err)
+{
     sim_setup st;
-    if (setup(s, &st, err))
+    if (models && !map)
+        for (size_t i = 0; i < s->strategies.n; i++)
+            if (s->strategies.v[i] == API_CA || s->strategies.v[i] == API_ICA)
+                return api_fail(err, 500, "internal", "", "CA and ICA need the map"), NULL;
+    if (setup(s, models, map, &st, err))
         return NULL;
     cJSON *out = cJSON_CreateObject(), *results = cJSON_AddObjectToObject(out, "results");
     cJSON *energies = cJSON_CreateObject();
@@ -273,7 +294,7 @@ cJSON *api_simulate_run(const api_spec *s, api_error *err)
     api_map_key(s, key);
     cJSON *maps = cJSON_AddObjectToObject(out, "maps");
     cJSON_AddStringToObject(maps, "key", key);
-    cJSON_AddBoolToObject(out, "single_axle", !st.alloc.dt[0] || !st.alloc.dt[1]);
+    cJSON_AddBoolToObject(out, "single_axle", !st.va->dt[0] || !st.va->dt[1]);
     cJSON_AddStringToObject(out, "model", s->options.model == 1 ? "forward" : "quasi-static");
     cJSON_AddStringToObject(out, "model_version", EVTORQUE_MODEL_VERSION);
     cJSON_AddStringToObject(out, "version", EVTORQUE_VERSION);

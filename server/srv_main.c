@@ -1,23 +1,72 @@
 /*
- * srv_main.c - evtorqued: the HTTP daemon. Until the daemon lands it only answers --version
- * and --help, so that packaging and `make run` have a binary to start.
+ * srv_main.c - evtorqued: the HTTP daemon over the shared JSON layer.
+ * evtorqued [--bind 127.0.0.1] [--port 8080] [--db PATH] [--workers N] [--static DIR]
  */
+#define _GNU_SOURCE
+#include <limits.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "srv.h"
 #include "version.h"
 
-#include <stdio.h>
-#include <string.h>
+static int usage(FILE *f, int rc)
+{
+    fprintf(f, "usage: evtorqued [--bind 127.0.0.1] [--port 8080] [--db var/evtorque.db] [--workers N]\n"
+               "                 [--static static]\n\n"
+               "The evtorque HTTP service: POST /api/v1/simulate, /maps, /losses, /performance,\n"
+               "/jobs; GET /api/v1/health, /presets, /cycles, /schema/spec, /openapi.json,\n"
+               "/metrics; the dashboard from the static directory. --db \"\" keeps the cache in\n"
+               "memory. SIGTERM or SIGINT drains in-flight work and exits.\n");
+    return rc;
+}
 
 int main(int argc, char **argv)
 {
+    const char *bind_addr = "127.0.0.1", *db = "var/evtorque.db", *static_dir = "static";
+    long port = 8080, workers = sysconf(_SC_NPROCESSORS_ONLN);
     for (int i = 1; i < argc; i++) {
+        const bool has = i + 1 < argc;
         if (!strcmp(argv[i], "--version")) {
             printf("evtorqued %s\n", EVTORQUE_VERSION);
             return 0;
+        } else if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+            return usage(stdout, 0);
+        } else if (!strcmp(argv[i], "--bind") && has) {
+            bind_addr = argv[++i];
+        } else if (!strcmp(argv[i], "--port") && has) {
+            port = strtol(argv[++i], NULL, 10);
+        } else if (!strcmp(argv[i], "--db") && has) {
+            db = argv[++i];
+        } else if (!strcmp(argv[i], "--workers") && has) {
+            workers = strtol(argv[++i], NULL, 10);
+        } else if (!strcmp(argv[i], "--static") && has) {
+            static_dir = argv[++i];
+        } else {
+            fprintf(stderr, "evtorqued: unknown argument %s\n", argv[i]);
+            return usage(stderr, 2);
         }
     }
-    fprintf(stderr,
-            "evtorqued %s: the HTTP service is not built yet in this version; "
-            "use the evtorque CLI (evtorque --help)\n",
-            EVTORQUE_VERSION);
-    return 1;
+    if (port < 0 || port > 65535 || workers < 1 || workers > 64) {
+        fprintf(stderr, "evtorqued: --port 0..65535 and --workers 1..64\n");
+        return 2;
+    }
+    static srv_server s;
+    pthread_mutex_init(&s.metrics.lock, NULL);
+    char real[PATH_MAX];
+    s.static_dir = static_dir[0] && realpath(static_dir, real) ? strdup(real) : NULL;
+    if (db[0] && !strncmp(db, "var/", 4))
+        mkdir("var", 0755); /* the default database lives under a git-ignored var/ */
+    s.cache = srv_cache_open(db, 32, s.db_note, sizeof s.db_note);
+    if (!s.cache)
+        return 1;
+    if (db[0] && !srv_cache_persistent(s.cache))
+        fprintf(stderr, "evtorqued: warning: caching in memory only (%s)\n", s.db_note);
+    const int rc = srv_http_serve(&s, bind_addr, (int)port, (size_t)workers);
+    srv_cache_close(s.cache);
+    free((void *)s.static_dir);
+    return rc;
 }

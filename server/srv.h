@@ -1,0 +1,103 @@
+/*
+ * srv.h - the daemon's shared types: the server state, replies, the route table, the worker
+ * pool, jobs and metrics. Only srv_http.c sees libmicrohttpd.
+ * Thread-safety: each shared structure keeps its lock beside what it guards.
+ */
+#ifndef SRV_H
+#define SRV_H
+
+#include <pthread.h>
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "srv_cache.h"
+
+#define SRV_BODY_MAX  (1u << 20) /* largest request body, bytes (413 beyond) */
+#define SRV_QUEUE_MAX 64         /* queued requests per worker pool (503 beyond) */
+#define SRV_SPECS_MAX 1000       /* specs in one job */
+
+typedef struct srv_reply {
+    int status;
+    char *body;               /* malloc'd */
+    size_t len;
+    const char *content_type; /* static string */
+    int cache;                /* -1 unknown, 0 miss, 1 hit (for the log) */
+} srv_reply;
+
+typedef struct srv_server srv_server;
+
+/* A route handler: method and path matched, param is what follows a prefix route. */
+typedef void (*srv_handler)(srv_server *s, const char *param, const char *body, size_t len,
+                            srv_reply *out);
+
+typedef struct srv_route {
+    const char *method;
+    const char *path;   /* exact, or a prefix ending in '/' when prefix is true */
+    bool prefix;
+    bool heavy;         /* runs in the worker pool */
+    bool json_body;     /* needs Content-Type: application/json */
+    srv_handler handler;
+    const char *name;   /* for metrics */
+} srv_route;
+
+/* The worker pool: a bounded queue of tasks run by N threads. */
+typedef struct srv_task {
+    void (*run)(void *arg);
+    void *arg;
+    struct srv_task *next;
+} srv_task;
+
+typedef struct srv_pool {
+    pthread_mutex_t lock; /* guards every field below */
+    pthread_cond_t work;
+    srv_task *head, *tail;
+    size_t n_tasks, max_tasks; /* submit refuses when n_tasks == max_tasks */
+    bool stopping;
+    pthread_t *threads;
+    size_t n_threads;
+} srv_pool;
+
+int srv_pool_start(srv_pool *p, size_t n_threads, size_t max_tasks);
+/* false when the queue is full (the caller answers 503). */
+bool srv_pool_submit(srv_pool *p, void (*run)(void *), void *arg);
+size_t srv_pool_depth(srv_pool *p);
+void srv_pool_stop(srv_pool *p); /* runs what is queued, then joins */
+
+#define SRV_LAT_BUCKETS 12
+
+typedef struct srv_metrics {
+    pthread_mutex_t lock; /* guards every field below */
+    long requests[32][6];           /* route index x status class (1xx..5xx, other) */
+    long lat_count[SRV_LAT_BUCKETS + 1];
+    double lat_sum_s;
+    long simulations;
+} srv_metrics;
+
+struct srv_server {
+    const char *static_dir;  /* realpath of the static directory, or NULL */
+    srv_cache *cache;
+    srv_pool pool;
+    srv_metrics metrics;
+    pthread_mutex_t jobs_lock; /* guards jobs_wake and stopping */
+    pthread_cond_t jobs_wake;
+    bool stopping;
+    pthread_t jobs_thread;
+    bool jobs_running;
+    char db_note[256];         /* why the database is not in use, if it is not */
+};
+
+const srv_route *srv_routes(size_t *n);
+void srv_reply_json(srv_reply *r, int status, cJSON *body);           /* takes ownership */
+void srv_reply_error(srv_reply *r, const api_error *e);
+void srv_metrics_observe(srv_metrics *m, int route, int status, double seconds);
+char *srv_metrics_text(srv_server *s);                                  /* malloc'd */
+
+int srv_jobs_start(srv_server *s);
+void srv_jobs_stop(srv_server *s);
+void srv_jobs_post(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out);
+void srv_jobs_get(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out);
+
+/* Serve the daemon until SIGTERM or SIGINT; returns the exit code. */
+int srv_http_serve(srv_server *s, const char *bind_addr, int port, size_t workers);
+
+#endif

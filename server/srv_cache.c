@@ -1,0 +1,300 @@
+/*
+ * srv_cache.c - in-memory LRU of built drivetrain models and maps, persisted in SQLite.
+ * Thread-safety: one mutex guards the entry table; one guards the database connection.
+ */
+#include "srv_cache.h"
+
+#include <nettle/sha2.h>
+#include <pthread.h>
+#include <sqlite3.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct entry {
+    srv_models models;
+    bool ready, failed;   /* failed: building gave an error (not kept) */
+    int refs;             /* users holding it, plus one for the table */
+    unsigned long used;   /* LRU clock */
+} entry;
+
+struct srv_cache {
+    pthread_mutex_t lock; /* guards every field below but db */
+    pthread_cond_t built;
+    entry **entries;
+    int n, cap;
+    unsigned long clock;
+    long hits, misses;
+    pthread_mutex_t db_lock; /* guards db */
+    sqlite3 *db;
+};
+
+static void sha256_hex(const void *data, size_t n, char out[65])
+{
+    struct sha256_ctx ctx;
+    uint8_t d[SHA256_DIGEST_SIZE];
+    sha256_init(&ctx);
+    sha256_update(&ctx, n, data);
+    sha256_digest(&ctx, sizeof d, d);
+    for (size_t i = 0; i < sizeof d; i++)
+        snprintf(out + 2 * i, 3, "%02x", d[i]);
+}
+
+static const char *const schema_sql[] = {
+    /* version 1 */
+    "CREATE TABLE IF NOT EXISTS maps (key TEXT PRIMARY KEY, sha256 TEXT NOT NULL, "
+    "data BLOB NOT NULL, created INTEGER NOT NULL DEFAULT (strftime('%s','now')));"
+    "CREATE TABLE IF NOT EXISTS jobs (id INTEGER PRIMARY KEY AUTOINCREMENT, status TEXT NOT NULL,"
+    " request TEXT NOT NULL, results TEXT, done INTEGER NOT NULL DEFAULT 0, total INTEGER NOT NULL,"
+    " created INTEGER NOT NULL DEFAULT (strftime('%s','now')));",
+};
+
+/* WAL, busy timeout, and the schema migrated to the current version (user_version). */
+static sqlite3 *open_db(const char *path, char *why, size_t why_cap)
+{
+    sqlite3 *db = NULL;
+    if (sqlite3_open_v2(path, &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
+                        NULL) != SQLITE_OK)
+        goto fail;
+    sqlite3_busy_timeout(db, 5000);
+    if (sqlite3_exec(db, "PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL;", NULL, NULL, NULL) != SQLITE_OK)
+        goto fail;
+    sqlite3_stmt *st = NULL;
+    int version = 0;
+    if (sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &st, NULL) == SQLITE_OK &&
+        sqlite3_step(st) == SQLITE_ROW)
+        version = sqlite3_column_int(st, 0);
+    sqlite3_finalize(st);
+    const int latest = (int)(sizeof schema_sql / sizeof schema_sql[0]);
+    for (int v = version; v < latest; v++) {
+        char pragma[64];
+        snprintf(pragma, sizeof pragma, "PRAGMA user_version=%d", v + 1);
+        if (sqlite3_exec(db, schema_sql[v], NULL, NULL, NULL) != SQLITE_OK ||
+            sqlite3_exec(db, pragma, NULL, NULL, NULL) != SQLITE_OK)
+            goto fail;
+    }
+    return db;
+fail:
+    snprintf(why, why_cap, "%s: %s", path, db ? sqlite3_errmsg(db) : "cannot open");
+    sqlite3_close(db);
+    return NULL;
+}
+
+srv_cache *srv_cache_open(const char *db_path, int capacity, char *why, size_t why_cap)
+{
+    srv_cache *c = calloc(1, sizeof *c);
+    if (!c)
+        return NULL;
+    pthread_mutex_init(&c->lock, NULL);
+    pthread_cond_init(&c->built, NULL);
+    pthread_mutex_init(&c->db_lock, NULL);
+    c->cap = capacity > 0 ? capacity : 16;
+    c->entries = calloc((size_t)c->cap, sizeof *c->entries);
+    why[0] = '\0';
+    if (db_path && db_path[0])
+        c->db = open_db(db_path, why, why_cap);
+    return c;
+}
+
+static void entry_free(entry *e)
+{
+    if (!e)
+        return;
+    alloc_map_free(e->models.map);
+    api_alloc_cleanup(&e->models.alloc);
+    free(e);
+}
+
+void srv_cache_close(srv_cache *c)
+{
+    if (!c)
+        return;
+    for (int i = 0; i < c->n; i++)
+        entry_free(c->entries[i]);
+    free(c->entries);
+    sqlite3_close(c->db);
+    pthread_mutex_destroy(&c->lock);
+    pthread_cond_destroy(&c->built);
+    pthread_mutex_destroy(&c->db_lock);
+    free(c);
+}
+
+bool srv_cache_persistent(const srv_cache *c)
+{
+    return c->db != NULL;
+}
+
+sqlite3 *srv_cache_db(srv_cache *c)
+{
+    return c->db;
+}
+
+void srv_cache_db_lock(srv_cache *c)
+{
+    pthread_mutex_lock(&c->db_lock);
+}
+
+void srv_cache_db_unlock(srv_cache *c)
+{
+    pthread_mutex_unlock(&c->db_lock);
+}
+
+/* A stored map whose bytes still hash to the stored SHA-256, or NULL. */
+static alloc_map *db_load(srv_cache *c, const char *key)
+{
+    if (!c->db)
+        return NULL;
+    alloc_map *m = NULL;
+    pthread_mutex_lock(&c->db_lock);
+    sqlite3_stmt *st = NULL;
+    if (sqlite3_prepare_v2(c->db, "SELECT sha256, data FROM maps WHERE key = ?1", -1, &st, NULL) == SQLITE_OK &&
+        sqlite3_bind_text(st, 1, key, -1, SQLITE_STATIC) == SQLITE_OK && sqlite3_step(st) == SQLITE_ROW) {
+        const char *sha = (const char *)sqlite3_column_text(st, 0);
+        const void *data = sqlite3_column_blob(st, 1);
+        const int n = sqlite3_column_bytes(st, 1);
+        char got[65];
+        sha256_hex(data, (size_t)n, got);
+        if (sha && data && !strcmp(sha, got))
+            m = alloc_map_deserialize(data, (size_t)n, NULL);
+    }
+    sqlite3_finalize(st);
+    pthread_mutex_unlock(&c->db_lock);
+    return m;
+}
+
+static void db_store(srv_cache *c, const char *key, const alloc_map *m)
+{
+    if (!c->db)
+        return;
+    const size_t n = alloc_map_serialize(m, NULL, 0);
+    void *buf = malloc(n);
+    if (!buf)
+        return;
+    alloc_map_serialize(m, buf, n);
+    char sha[65];
+    sha256_hex(buf, n, sha);
+    pthread_mutex_lock(&c->db_lock);
+    sqlite3_stmt *st = NULL;
+    if (sqlite3_prepare_v2(c->db, "INSERT OR REPLACE INTO maps (key, sha256, data) VALUES (?1, ?2, ?3)",
+                           -1, &st, NULL) == SQLITE_OK &&
+        sqlite3_bind_text(st, 1, key, -1, SQLITE_STATIC) == SQLITE_OK &&
+        sqlite3_bind_text(st, 2, sha, -1, SQLITE_STATIC) == SQLITE_OK &&
+        sqlite3_bind_blob(st, 3, buf, (int)n, SQLITE_STATIC) == SQLITE_OK)
+        (void)sqlite3_step(st);
+    sqlite3_finalize(st);
+    pthread_mutex_unlock(&c->db_lock);
+    free(buf);
+}
+
+/* Build an entry's models (outside the table lock). */
+static int build(srv_cache *c, entry *e, const api_spec *s, bool *from_db, api_error *err)
+{
+    if (api_alloc_init(s, &e->models.alloc, err))
+        return -1;
+    e->models.map = db_load(c, e->models.key);
+    *from_db = e->models.map != NULL;
+    if (!e->models.map) {
+        ev_err ee;
+        e->models.map = alloc_map_create(&e->models.alloc.vehicle, API_MAP_N_SPEED, API_MAP_N_TORQUE, &ee);
+        if (!e->models.map) {
+            api_alloc_cleanup(&e->models.alloc);
+            return api_fail_core(err, "", &ee);
+        }
+        db_store(c, e->models.key, e->models.map);
+    }
+    return 0;
+}
+
+/* Make room: drop the least recently used entry nobody holds. Called with the lock held. */
+static void evict(srv_cache *c)
+{
+    int victim = -1;
+    for (int i = 0; i < c->n; i++)
+        if (c->entries[i]->ready && c->entries[i]->refs == 1 &&
+            (victim < 0 || c->entries[i]->used < c->entries[victim]->used))
+            victim = i;
+    if (victim < 0)
+        return;
+    entry_free(c->entries[victim]);
+    c->entries[victim] = c->entries[--c->n];
+}
+
+const srv_models *srv_cache_get(srv_cache *c, const api_spec *s, bool *hit, api_error *err)
+{
+    char key[65];
+    api_map_key(s, key);
+    pthread_mutex_lock(&c->lock);
+    for (;;) {
+        entry *found = NULL;
+        for (int i = 0; i < c->n && !found; i++)
+            if (!strcmp(c->entries[i]->models.key, key))
+                found = c->entries[i];
+        if (found && found->ready) {
+            found->refs++;
+            found->used = ++c->clock;
+            c->hits++;
+            pthread_mutex_unlock(&c->lock);
+            *hit = true;
+            return &found->models;
+        }
+        if (found) { /* somebody is building it: wait, then look again */
+            pthread_cond_wait(&c->built, &c->lock);
+            continue;
+        }
+        break;
+    }
+    if (c->n == c->cap)
+        evict(c);
+    entry *e = calloc(1, sizeof *e);
+    if (!e || c->n == c->cap) {
+        free(e);
+        pthread_mutex_unlock(&c->lock);
+        api_fail(err, 503, "busy", "", "the model cache is full of entries in use; retry");
+        return NULL;
+    }
+    snprintf(e->models.key, sizeof e->models.key, "%s", key);
+    e->refs = 2;
+    c->entries[c->n++] = e;
+    c->misses++;
+    pthread_mutex_unlock(&c->lock);
+    bool from_db = false;
+    const int rc = build(c, e, s, &from_db, err);
+    pthread_mutex_lock(&c->lock);
+    if (rc) { /* take it out again: the next request retries */
+        for (int i = 0; i < c->n; i++)
+            if (c->entries[i] == e)
+                c->entries[i] = c->entries[--c->n];
+        free(e);
+        pthread_cond_broadcast(&c->built);
+        pthread_mutex_unlock(&c->lock);
+        return NULL;
+    }
+    e->ready = true;
+    e->used = ++c->clock;
+    if (from_db) {
+        c->misses--;
+        c->hits++;
+    }
+    pthread_cond_broadcast(&c->built);
+    pthread_mutex_unlock(&c->lock);
+    *hit = from_db;
+    return &e->models;
+}
+
+void srv_cache_release(srv_cache *c, const srv_models *m)
+{
+    pthread_mutex_lock(&c->lock);
+    for (int i = 0; i < c->n; i++)
+        if (&c->entries[i]->models == m)
+            c->entries[i]->refs--;
+    pthread_mutex_unlock(&c->lock);
+}
+
+void srv_cache_counts(srv_cache *c, long *hits, long *misses, long *entries)
+{
+    pthread_mutex_lock(&c->lock);
+    *hits = c->hits;
+    *misses = c->misses;
+    *entries = c->n;
+    pthread_mutex_unlock(&c->lock);
+}

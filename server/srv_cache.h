@@ -1,0 +1,46 @@
+/*
+ * srv_cache.h - the daemon's model cache: per map key (api_map_key: SHA-256 over everything
+ * that determines a drivetrain pair and its maps), the built drivetrain models and the
+ * allocation maps, in an in-memory LRU in front of SQLite, where maps are stored as BLOBs
+ * with a SHA-256 of their bytes (verified on read; a bad row is recomputed, never served).
+ * Concurrent requests for the same missing entry build it once.
+ * Thread-safety: every function may be called from any thread.
+ */
+#ifndef SRV_CACHE_H
+#define SRV_CACHE_H
+
+#include <stdbool.h>
+
+#include "api_map.h"
+#include "api_spec.h"
+
+typedef struct srv_cache srv_cache;
+
+typedef struct srv_models {
+    api_alloc alloc;   /* drivetrain models */
+    alloc_map *map;    /* allocation maps */
+    char key[65];
+} srv_models;
+
+/* Open with a database path (NULL or "" for memory only) and an LRU capacity. A database
+ * that cannot be opened or written leaves the cache working in memory (degraded, reported by
+ * srv_cache_persistent()). Ownership: free with srv_cache_close(). */
+srv_cache *srv_cache_open(const char *db_path, int capacity, char *why, size_t why_cap);
+void srv_cache_close(srv_cache *c); /* accepts NULL */
+bool srv_cache_persistent(const srv_cache *c);
+
+/* The models of a spec, built or found; *hit tells whether the maps came from a cache (memory
+ * or database). Ownership: a reference, release with srv_cache_release(). NULL with err. */
+const srv_models *srv_cache_get(srv_cache *c, const api_spec *s, bool *hit, api_error *err);
+void srv_cache_release(srv_cache *c, const srv_models *m);
+
+/* Counters for /metrics. */
+void srv_cache_counts(srv_cache *c, long *hits, long *misses, long *entries);
+
+/* The daemon's SQLite handle for jobs (shares the cache's connection and its lock), or NULL. */
+struct sqlite3;
+struct sqlite3 *srv_cache_db(srv_cache *c);
+void srv_cache_db_lock(srv_cache *c);
+void srv_cache_db_unlock(srv_cache *c);
+
+#endif

@@ -1,0 +1,335 @@
+/*
+ * srv_http.c - the only file that sees libmicrohttpd. HTTP threads parse, check limits and
+ * dispatch; heavy routes are submitted to the worker pool and their connection suspended, the
+ * worker stores the reply and resumes it. Static files come from the static directory only.
+ * Thread-safety: a request belongs to one thread at a time (HTTP, then worker, then HTTP);
+ * the in-flight counter has its own lock.
+ */
+#define _GNU_SOURCE
+#include <arpa/inet.h>
+#include <errno.h>
+#include <limits.h>
+#include <microhttpd.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "srv.h"
+
+typedef struct request {
+    srv_server *srv;
+    struct MHD_Connection *conn;
+    const srv_route *route;
+    int route_index;
+    char method[8];
+    char path[512];
+    const char *param;
+    char *body;
+    size_t len, cap;
+    bool too_large, queued, in_pool;
+    srv_reply reply;
+    bool replied;
+    double t0;
+} request;
+
+static pthread_mutex_t flight_lock = PTHREAD_MUTEX_INITIALIZER; /* guards in_flight */
+static long in_flight;
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void flight(long d)
+{
+    pthread_mutex_lock(&flight_lock);
+    in_flight += d;
+    pthread_mutex_unlock(&flight_lock);
+}
+
+static long flight_count(void)
+{
+    pthread_mutex_lock(&flight_lock);
+    const long n = in_flight;
+    pthread_mutex_unlock(&flight_lock);
+    return n;
+}
+
+static enum MHD_Result send_reply(request *r)
+{
+    srv_reply *rep = &r->reply;
+    struct MHD_Response *resp =
+        MHD_create_response_from_buffer(rep->len, rep->body ? rep->body : (void *)"", rep->body ? MHD_RESPMEM_MUST_FREE : MHD_RESPMEM_PERSISTENT);
+    if (!resp)
+        return MHD_NO;
+    rep->body = NULL; /* the response owns it now */
+    MHD_add_response_header(resp, "Content-Type", rep->content_type ? rep->content_type : "application/json");
+    MHD_add_response_header(resp, "X-Content-Type-Options", "nosniff");
+    if (rep->content_type && !strncmp(rep->content_type, "text/html", 9))
+        MHD_add_response_header(resp, "Content-Security-Policy", "default-src 'self'");
+    if (rep->status == 503)
+        MHD_add_response_header(resp, "Retry-After", "1");
+    if (rep->status == 413)
+        MHD_add_response_header(resp, "Connection", "close");
+    const enum MHD_Result rc = MHD_queue_response(r->conn, (unsigned)rep->status, resp);
+    MHD_destroy_response(resp);
+    r->queued = true;
+    return rc;
+}
+
+static enum MHD_Result send_error(request *r, int status, const char *code, const char *fmt, const char *arg)
+{
+    api_error e;
+    char msg[256];
+    snprintf(msg, sizeof msg, fmt, arg);
+    api_fail(&e, status, code, "", "%s", msg);
+    srv_reply_error(&r->reply, &e);
+    return send_reply(r);
+}
+
+/* The route for a path, or NULL; *method_ok says whether some route has this path and method. */
+static const srv_route *find_route(const char *method, const char *path, int *index, bool *path_known)
+{
+    size_t n;
+    const srv_route *routes = srv_routes(&n);
+    const srv_route *hit = NULL;
+    *path_known = false;
+    for (size_t i = 0; i < n; i++) {
+        const size_t l = strlen(routes[i].path);
+        const bool match = routes[i].prefix ? !strncmp(path, routes[i].path, l) && path[l] && !strchr(path + l, '/')
+                                            : !strcmp(path, routes[i].path);
+        if (!match)
+            continue;
+        *path_known = true;
+        if (!strcmp(method, routes[i].method) && !hit) {
+            hit = &routes[i];
+            *index = (int)i;
+        }
+    }
+    return hit;
+}
+
+static const char *mime_type(const char *path)
+{
+    static const char *const map[][2] = {
+        {".html", "text/html; charset=utf-8"}, {".js", "text/javascript; charset=utf-8"},
+        {".mjs", "text/javascript; charset=utf-8"}, {".css", "text/css; charset=utf-8"},
+        {".json", "application/json"}, {".png", "image/png"}, {".svg", "image/svg+xml"},
+        {".ico", "image/x-icon"}, {".txt", "text/plain; charset=utf-8"}, {".map", "application/json"},
+    };
+    const char *dot = strrchr(path, '.');
+    for (size_t i = 0; dot && i < sizeof map / sizeof map[0]; i++)
+        if (!strcmp(dot, map[i][0]))
+            return map[i][1];
+    return "application/octet-stream";
+}
+
+/* A file below the static directory: no "..", and its real path (symlinks resolved) inside. */
+static enum MHD_Result serve_static(request *r)
+{
+    const char *dir = r->srv->static_dir;
+    const char *rel = !strcmp(r->path, "/") ? "/index.html" : r->path;
+    if (!strncmp(rel, "/static/", 8))
+        rel += 7;
+    char joined[PATH_MAX], real[PATH_MAX];
+    if (!dir || strstr(rel, "..") || strchr(rel, '\\') ||
+        snprintf(joined, sizeof joined, "%s%s", dir, rel) >= (int)sizeof joined || !realpath(joined, real) ||
+        strncmp(real, dir, strlen(dir)) || real[strlen(dir)] != '/')
+        return send_error(r, 404, "not_found", "no such route or file: %.200s", r->path);
+    FILE *f = fopen(real, "rb");
+    if (!f)
+        return send_error(r, 404, "not_found", "no such route or file: %.200s", r->path);
+    char *buf = NULL;
+    size_t n = 0, cap = 0, got;
+    do {
+        if (n == cap) {
+            char *nb = cap < (16u << 20) ? realloc(buf, cap = cap ? 2 * cap : 65536) : NULL;
+            if (!nb)
+                break;
+            buf = nb;
+        }
+        got = fread(buf + n, 1, cap - n, f);
+        n += got;
+    } while (got > 0);
+    fclose(f);
+    r->reply = (srv_reply){.status = 200, .body = buf, .len = n, .content_type = mime_type(real), .cache = -1};
+    return send_reply(r);
+}
+
+static void run_in_pool(void *arg)
+{
+    request *r = arg;
+    r->route->handler(r->srv, r->param, r->body ? r->body : "", r->len, &r->reply);
+    r->replied = true;
+    MHD_resume_connection(r->conn);
+}
+
+static enum MHD_Result start_request(srv_server *s, struct MHD_Connection *conn, const char *url,
+                                     const char *method, void **con_cls)
+{
+    request *r = calloc(1, sizeof *r);
+    if (!r)
+        return MHD_NO;
+    *con_cls = r;
+    flight(+1);
+    r->srv = s;
+    r->conn = conn;
+    r->t0 = now_s();
+    r->route_index = -1;
+    r->reply.cache = -1;
+    snprintf(r->method, sizeof r->method, "%s", method);
+    snprintf(r->path, sizeof r->path, "%s", url);
+    bool known = false;
+    r->route = find_route(method, r->path, &r->route_index, &known);
+    if (r->route && r->route->prefix)
+        r->param = r->path + strlen(r->route->path);
+    if (!r->route && known)
+        return send_error(r, 405, "method_not_allowed", "method %s is not allowed here", method);
+    if (!r->route && (!strncmp(r->path, "/api/", 5) || strcmp(method, "GET")))
+        return send_error(r, 404, "not_found", "no such route: %.200s", r->path);
+    const char *cl = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_LENGTH);
+    if (cl && strtoull(cl, NULL, 10) > SRV_BODY_MAX)
+        return send_error(r, 413, "too_large", "the body is larger than %s", "1 MiB");
+    if (r->route && r->route->json_body) {
+        const char *ct = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_TYPE);
+        if (!ct || strncmp(ct, "application/json", 16))
+            return send_error(r, 415, "unsupported_media_type", "Content-Type must be application/json, got %.80s",
+                              ct ? ct : "none");
+    }
+    return MHD_YES;
+}
+
+static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const char *url,
+                                  const char *method, const char *version, const char *upload_data,
+                                  size_t *upload_data_size, void **con_cls)
+{
+    (void)version;
+    srv_server *s = cls;
+    request *r = *con_cls;
+    if (!r)
+        return start_request(s, conn, url, method, con_cls);
+    if (r->queued) {
+        *upload_data_size = 0;
+        return MHD_YES;
+    }
+    if (*upload_data_size) {
+        const size_t n = *upload_data_size;
+        *upload_data_size = 0;
+        if (r->too_large || r->len + n > SRV_BODY_MAX) {
+            r->too_large = true;
+            return MHD_YES;
+        }
+        if (r->len + n + 1 > r->cap) {
+            const size_t cap = (r->len + n + 1) * 2;
+            char *b = realloc(r->body, cap > SRV_BODY_MAX + 1 ? SRV_BODY_MAX + 1 : cap);
+            if (!b)
+                return MHD_NO;
+            r->body = b;
+            r->cap = cap > SRV_BODY_MAX + 1 ? SRV_BODY_MAX + 1 : cap;
+        }
+        memcpy(r->body + r->len, upload_data, n);
+        r->len += n;
+        r->body[r->len] = '\0';
+        return MHD_YES;
+    }
+    if (r->replied)
+        return send_reply(r);
+    if (r->too_large)
+        return send_error(r, 413, "too_large", "the body is larger than %s", "1 MiB");
+    if (!r->route)
+        return serve_static(r);
+    if (!r->route->heavy) {
+        r->route->handler(s, r->param, r->body ? r->body : "", r->len, &r->reply);
+        return send_reply(r);
+    }
+    r->in_pool = true;
+    MHD_suspend_connection(conn);
+    if (!srv_pool_submit(&s->pool, run_in_pool, r)) {
+        MHD_resume_connection(conn);
+        r->in_pool = false;
+        return send_error(r, 503, "busy", "every worker is busy and the queue is full; retry %s", "in a second");
+    }
+    return MHD_YES;
+}
+
+static void on_completed(void *cls, struct MHD_Connection *conn, void **con_cls,
+                         enum MHD_RequestTerminationCode toe)
+{
+    (void)conn, (void)toe;
+    srv_server *s = cls;
+    request *r = *con_cls;
+    if (!r)
+        return;
+    const double dt = now_s() - r->t0;
+    const int status = r->queued ? r->reply.status : 0;
+    size_t n_routes;
+    srv_routes(&n_routes);
+    srv_metrics_observe(&s->metrics, r->route_index >= 0 ? r->route_index : (int)n_routes, status, dt);
+    fprintf(stderr, "%s %s %d %.1f ms%s\n", r->method, r->path, status, dt * 1e3,
+            r->reply.cache < 0 ? "" : r->reply.cache ? " cache=hit" : " cache=miss");
+    free(r->reply.body);
+    free(r->body);
+    free(r);
+    *con_cls = NULL;
+    flight(-1);
+}
+
+static int parse_bind(const char *addr, int port, struct sockaddr_in *sa)
+{
+    memset(sa, 0, sizeof *sa);
+    sa->sin_family = AF_INET;
+    sa->sin_port = htons((uint16_t)port);
+    if (!strcmp(addr, "localhost"))
+        addr = "127.0.0.1";
+    return inet_pton(AF_INET, addr, &sa->sin_addr) == 1 ? 0 : -1;
+}
+
+int srv_http_serve(srv_server *s, const char *bind_addr, int port, size_t workers)
+{
+    struct sockaddr_in sa;
+    if (parse_bind(bind_addr, port, &sa)) {
+        fprintf(stderr, "evtorqued: --bind %s is not an IPv4 address\n", bind_addr);
+        return 2;
+    }
+    if (ntohl(sa.sin_addr.s_addr) >> 24 != 127)
+        fprintf(stderr, "evtorqued: warning: listening on %s, beyond this machine\n", bind_addr);
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGTERM);
+    sigaddset(&set, SIGINT);
+    pthread_sigmask(SIG_BLOCK, &set, NULL); /* every thread started from here blocks them */
+    signal(SIGPIPE, SIG_IGN);
+    if (srv_pool_start(&s->pool, workers, SRV_QUEUE_MAX) || srv_jobs_start(s)) {
+        fprintf(stderr, "evtorqued: cannot start the worker threads\n");
+        return 1;
+    }
+    struct MHD_Daemon *d = MHD_start_daemon(
+        MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_ALLOW_SUSPEND_RESUME | MHD_USE_ERROR_LOG,
+        (uint16_t)port, NULL, NULL, on_request, s, MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&sa,
+        MHD_OPTION_NOTIFY_COMPLETED, on_completed, s, MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)30,
+        MHD_OPTION_CONNECTION_LIMIT, (unsigned)512, MHD_OPTION_END);
+    if (!d) {
+        fprintf(stderr, "evtorqued: cannot listen on %s:%d: %s\n", bind_addr, port, strerror(errno));
+        srv_jobs_stop(s);
+        srv_pool_stop(&s->pool);
+        return 1;
+    }
+    fprintf(stderr, "evtorqued listening on http://%s:%d (%zu workers)\n", bind_addr, port, workers);
+    int sig = 0;
+    sigwait(&set, &sig);
+    fprintf(stderr, "evtorqued: %s, draining\n", sig == SIGTERM ? "SIGTERM" : "SIGINT");
+    const MHD_socket fd = MHD_quiesce_daemon(d); /* stop accepting; finish what is in flight */
+    if (fd != MHD_INVALID_SOCKET)
+        close(fd);
+    for (int i = 0; i < 3000 && flight_count() > 0; i++)
+        usleep(10000);
+    srv_jobs_stop(s);
+    srv_pool_stop(&s->pool);
+    MHD_stop_daemon(d);
+    return 0;
+}

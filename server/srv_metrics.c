@@ -1,0 +1,103 @@
+/*
+ * srv_metrics.c - Prometheus text metrics: requests by route and status class, a latency
+ * histogram, queue depth, cache hits and misses, simulations run.
+ * Thread-safety: the metrics mutex guards the counters.
+ */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "srv.h"
+#include "version.h"
+
+static const double lat_bounds[SRV_LAT_BUCKETS] = {0.001, 0.002, 0.005, 0.01, 0.02, 0.05,
+                                                   0.1,   0.2,   0.5,   1.0,  2.0,  5.0};
+
+void srv_metrics_observe(srv_metrics *m, int route, int status, double seconds)
+{
+    const int cls = status >= 100 && status < 600 ? status / 100 - 1 : 5;
+    pthread_mutex_lock(&m->lock);
+    if (route >= 0 && route < 32)
+        m->requests[route][cls]++;
+    int b = 0;
+    while (b < SRV_LAT_BUCKETS && seconds > lat_bounds[b])
+        b++;
+    m->lat_count[b]++;
+    m->lat_sum_s += seconds;
+    pthread_mutex_unlock(&m->lock);
+}
+
+/* Appends printf-style text to a growing buffer. */
+typedef struct sbuf {
+    char *p;
+    size_t len, cap;
+} sbuf;
+
+static void put(sbuf *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+#include <stdarg.h>
+static void put(sbuf *b, const char *fmt, ...)
+{
+    for (;;) {
+        va_list ap;
+        va_start(ap, fmt);
+        const int n = vsnprintf(b->p ? b->p + b->len : NULL, b->p ? b->cap - b->len : 0, fmt, ap);
+        va_end(ap);
+        if (n < 0)
+            return;
+        if (b->p && b->len + (size_t)n < b->cap) {
+            b->len += (size_t)n;
+            return;
+        }
+        const size_t cap = (b->cap + (size_t)n + 1) * 2;
+        char *np = realloc(b->p, cap);
+        if (!np)
+            return;
+        b->p = np;
+        b->cap = cap;
+    }
+}
+
+char *srv_metrics_text(srv_server *s)
+{
+    static const char *const classes[] = {"1xx", "2xx", "3xx", "4xx", "5xx", "other"};
+    sbuf b = {0};
+    size_t n_routes;
+    const srv_route *routes = srv_routes(&n_routes);
+    long hits, misses, entries;
+    srv_cache_counts(s->cache, &hits, &misses, &entries);
+    srv_metrics *m = &s->metrics;
+    pthread_mutex_lock(&m->lock);
+    put(&b, "# HELP evtorque_requests_total HTTP requests by route and status class.\n"
+            "# TYPE evtorque_requests_total counter\n");
+    for (size_t r = 0; r <= n_routes && r < 32; r++)
+        for (int c = 0; c < 6; c++)
+            if (m->requests[r][c])
+                put(&b, "evtorque_requests_total{route=\"%s\",status=\"%s\"} %ld\n",
+                    r < n_routes ? routes[r].name : "other", classes[c], m->requests[r][c]);
+    put(&b, "# HELP evtorque_request_seconds Request latency.\n# TYPE evtorque_request_seconds histogram\n");
+    long cum = 0;
+    for (int i = 0; i <= SRV_LAT_BUCKETS; i++) {
+        cum += m->lat_count[i];
+        if (i < SRV_LAT_BUCKETS)
+            put(&b, "evtorque_request_seconds_bucket{le=\"%g\"} %ld\n", lat_bounds[i], cum);
+        else
+            put(&b, "evtorque_request_seconds_bucket{le=\"+Inf\"} %ld\n", cum);
+    }
+    put(&b, "evtorque_request_seconds_sum %.6f\nevtorque_request_seconds_count %ld\n", m->lat_sum_s, cum);
+    put(&b, "# HELP evtorque_simulations_total Cycle simulations run (one per strategy).\n"
+            "# TYPE evtorque_simulations_total counter\nevtorque_simulations_total %ld\n", m->simulations);
+    pthread_mutex_unlock(&m->lock);
+    put(&b, "# HELP evtorque_queue_depth Requests waiting for a worker.\n# TYPE evtorque_queue_depth gauge\n"
+            "evtorque_queue_depth %zu\n", srv_pool_depth(&s->pool));
+    put(&b, "# HELP evtorque_cache_hits_total Model cache hits (memory or database).\n"
+            "# TYPE evtorque_cache_hits_total counter\nevtorque_cache_hits_total %ld\n"
+            "# HELP evtorque_cache_misses_total Model cache misses (built).\n"
+            "# TYPE evtorque_cache_misses_total counter\nevtorque_cache_misses_total %ld\n"
+            "# HELP evtorque_cache_entries Models held in memory.\n# TYPE evtorque_cache_entries gauge\n"
+            "evtorque_cache_entries %ld\n"
+            "# HELP evtorque_cache_persistent 1 if the SQLite cache is in use.\n"
+            "# TYPE evtorque_cache_persistent gauge\nevtorque_cache_persistent %d\n",
+        hits, misses, entries, srv_cache_persistent(s->cache) ? 1 : 0);
+    return b.p;
+}

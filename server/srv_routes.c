@@ -1,0 +1,236 @@
+/*
+ * srv_routes.c - the daemon's routes (DESIGN.md "The contract"): each handler turns a request
+ * body into a reply through the same JSON layer as the CLI.
+ * Thread-safety: handlers are reentrant; heavy ones run on the worker pool.
+ */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "api_cycles.h"
+#include "api_losses.h"
+#include "api_map.h"
+#include "api_perf.h"
+#include "api_sim.h"
+#include "srv.h"
+#include "version.h"
+
+void srv_reply_json(srv_reply *r, int status, cJSON *body)
+{
+    char *text = body ? cJSON_PrintUnformatted(body) : NULL;
+    cJSON_Delete(body);
+    r->status = text ? status : 500;
+    r->body = text ? text : strdup("{\"error\":{\"code\":\"out_of_memory\",\"message\":\"out of memory\",\"path\":\"\"}}");
+    r->len = r->body ? strlen(r->body) : 0;
+    r->content_type = "application/json";
+}
+
+void srv_reply_error(srv_reply *r, const api_error *e)
+{
+    srv_reply_json(r, e->http ? e->http : 500, api_error_to_json(e));
+}
+
+static void health(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out)
+{
+    (void)param, (void)body, (void)len;
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "status", "ok");
+    cJSON_AddStringToObject(o, "version", EVTORQUE_VERSION);
+    cJSON_AddStringToObject(o, "model_version", EVTORQUE_MODEL_VERSION);
+    cJSON *c = cJSON_AddObjectToObject(o, "cache");
+    cJSON_AddBoolToObject(c, "persistent", srv_cache_persistent(s->cache));
+    if (!srv_cache_persistent(s->cache))
+        cJSON_AddStringToObject(c, "note", s->db_note[0] ? s->db_note : "no database: caching in memory only");
+    srv_reply_json(out, 200, o);
+}
+
+static void presets(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out)
+{
+    (void)s, (void)body, (void)len;
+    api_error e = {0};
+    cJSON *j = param && param[0] ? api_preset_get(param, &e) : api_preset_list();
+    if (j)
+        srv_reply_json(out, 200, j);
+    else
+        srv_reply_error(out, &e);
+}
+
+static void cycles(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out)
+{
+    (void)s, (void)body, (void)len;
+    api_error e = {0};
+    cJSON *j = param && param[0] ? api_cycle_get(param, &e) : api_cycle_list();
+    if (j)
+        srv_reply_json(out, 200, j);
+    else
+        srv_reply_error(out, &e);
+}
+
+static void schema(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out)
+{
+    (void)s, (void)body, (void)len;
+    api_error e = {0};
+    if (param && (!strcmp(param, "spec") || !strcmp(param, "spec.json"))) {
+        srv_reply_json(out, 200, api_spec_schema());
+        return;
+    }
+    api_fail(&e, 404, "not_found", "", "unknown schema \"%.60s\"; known: spec", param ? param : "");
+    srv_reply_error(out, &e);
+}
+
+static void openapi(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out)
+{
+    (void)s, (void)param, (void)body, (void)len;
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "openapi", "3.1.0");
+    cJSON *info = cJSON_AddObjectToObject(o, "info");
+    cJSON_AddStringToObject(info, "title", "evtorque");
+    cJSON_AddStringToObject(info, "version", EVTORQUE_VERSION);
+    cJSON *paths = cJSON_AddObjectToObject(o, "paths");
+    size_t n;
+    const srv_route *r = srv_routes(&n);
+    for (size_t i = 0; i < n; i++) {
+        char path[128];
+        snprintf(path, sizeof path, "%s%s", r[i].path, r[i].prefix ? "{name}" : "");
+        cJSON *p = cJSON_GetObjectItemCaseSensitive(paths, path);
+        if (!p)
+            p = cJSON_AddObjectToObject(paths, path);
+        char method[8];
+        snprintf(method, sizeof method, "%s", r[i].method);
+        for (char *m = method; *m; m++)
+            *m = (char)(*m - 'A' + 'a');
+        cJSON *op = cJSON_AddObjectToObject(p, method);
+        cJSON_AddStringToObject(op, "operationId", r[i].name);
+        if (r[i].json_body) {
+            cJSON *rb = cJSON_AddObjectToObject(op, "requestBody");
+            cJSON *ct = cJSON_AddObjectToObject(cJSON_AddObjectToObject(rb, "content"), "application/json");
+            cJSON_AddStringToObject(cJSON_AddObjectToObject(ct, "schema"), "$ref", "/api/v1/schema/spec");
+        }
+        cJSON *resp = cJSON_AddObjectToObject(op, "responses");
+        cJSON_AddStringToObject(cJSON_AddObjectToObject(resp, "200"), "description", "ok");
+        cJSON_AddStringToObject(cJSON_AddObjectToObject(resp, "4XX"), "description",
+                                "{\"error\": {\"code\", \"message\", \"path\"}}");
+    }
+    srv_reply_json(out, 200, o);
+}
+
+static void metrics(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out)
+{
+    (void)param, (void)body, (void)len;
+    out->body = srv_metrics_text(s);
+    out->len = out->body ? strlen(out->body) : 0;
+    out->status = out->body ? 200 : 500;
+    out->content_type = "text/plain; version=0.0.4";
+}
+
+static bool parse_spec(const char *body, size_t len, api_spec *spec, srv_reply *out)
+{
+    api_error e = {0};
+    if (api_spec_parse(body, len, spec, &e)) {
+        srv_reply_error(out, &e);
+        return false;
+    }
+    return true;
+}
+
+static void count_simulations(srv_server *s, size_t n)
+{
+    pthread_mutex_lock(&s->metrics.lock);
+    s->metrics.simulations += (long)n;
+    pthread_mutex_unlock(&s->metrics.lock);
+}
+
+static void simulate(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out)
+{
+    (void)param;
+    api_spec spec;
+    if (!parse_spec(body, len, &spec, out))
+        return;
+    api_error e = {0};
+    bool hit = false;
+    const srv_models *m = srv_cache_get(s->cache, &spec, &hit, &e);
+    cJSON *j = m ? api_simulate_with(&spec, &m->alloc, m->map, &e) : NULL;
+    if (m)
+        srv_cache_release(s->cache, m);
+    count_simulations(s, j ? spec.strategies.n : 0);
+    api_spec_free(&spec);
+    out->cache = m ? hit : -1;
+    if (j) {
+        cJSON_AddStringToObject(cJSON_GetObjectItemCaseSensitive(j, "maps"), "cache", hit ? "hit" : "miss");
+        srv_reply_json(out, 200, j);
+    } else {
+        srv_reply_error(out, &e);
+    }
+}
+
+static void maps(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out)
+{
+    (void)param;
+    api_spec spec;
+    if (!parse_spec(body, len, &spec, out))
+        return;
+    api_error e = {0};
+    bool hit = false;
+    const srv_models *m = srv_cache_get(s->cache, &spec, &hit, &e);
+    cJSON *j = m ? api_map_json(&spec, &m->alloc, m->map) : NULL;
+    if (m)
+        srv_cache_release(s->cache, m);
+    api_spec_free(&spec);
+    out->cache = m ? hit : -1;
+    if (j) {
+        cJSON_AddStringToObject(j, "cache", hit ? "hit" : "miss");
+        srv_reply_json(out, 200, j);
+    } else {
+        srv_reply_error(out, &e);
+    }
+}
+
+static void with_spec(const char *body, size_t len, srv_reply *out,
+                      cJSON *(*run)(const api_spec *, api_error *))
+{
+    api_spec spec;
+    if (!parse_spec(body, len, &spec, out))
+        return;
+    api_error e = {0};
+    cJSON *j = run(&spec, &e);
+    api_spec_free(&spec);
+    if (j)
+        srv_reply_json(out, 200, j);
+    else
+        srv_reply_error(out, &e);
+}
+
+static void losses(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out)
+{
+    (void)s, (void)param;
+    with_spec(body, len, out, api_losses_run);
+}
+
+static void performance(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out)
+{
+    (void)s, (void)param;
+    with_spec(body, len, out, api_perf_run);
+}
+
+static const srv_route routes[] = {
+    {"GET", "/api/v1/health", false, false, false, health, "health"},
+    {"GET", "/api/v1/presets", false, false, false, presets, "presets"},
+    {"GET", "/api/v1/presets/", true, false, false, presets, "preset"},
+    {"GET", "/api/v1/cycles", false, false, false, cycles, "cycles"},
+    {"GET", "/api/v1/cycles/", true, false, false, cycles, "cycle"},
+    {"GET", "/api/v1/schema/", true, false, false, schema, "schema"},
+    {"GET", "/api/v1/openapi.json", false, false, false, openapi, "openapi"},
+    {"POST", "/api/v1/simulate", false, true, true, simulate, "simulate"},
+    {"POST", "/api/v1/maps", false, true, true, maps, "maps"},
+    {"POST", "/api/v1/losses", false, true, true, losses, "losses"},
+    {"POST", "/api/v1/performance", false, true, true, performance, "performance"},
+    {"POST", "/api/v1/jobs", false, false, true, srv_jobs_post, "jobs_post"},
+    {"GET", "/api/v1/jobs/", true, false, false, srv_jobs_get, "job"},
+    {"GET", "/metrics", false, false, false, metrics, "metrics"},
+};
+
+const srv_route *srv_routes(size_t *n)
+{
+    *n = sizeof routes / sizeof routes[0];
+    return routes;
+}
