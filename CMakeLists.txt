@@ -101,5 +101,9 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME cli.contract COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/tests/api/test_cli.py
   $<TARGET_FILE:evtorque> ${CMAKE_CURRENT_SOURCE_DIR})
 
+add_test(NAME api.daemon COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/tests/api/test_daemon.py
+  $<TARGET_FILE:evtorqued> $<TARGET_FILE:evtorque> ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(api.daemon PROPERTIES TIMEOUT 600)
+
 add_executable(bench_core tests/bench/bench_core.c)
 target_link_libraries(bench_core PRIVATE evapi ev_flags)
