@@ -83,7 +83,22 @@ static int fail_at(api_error *err, const char *path, const char *sub, const ev_e
     return api_fail_core(err, p, e);
 }
 
+static dt_model *create(const api_spec *s, const api_axle *a, const char *path, bool envelope_only,
+                        api_error *err);
+
 dt_model *api_dt_create(const api_spec *s, const api_axle *a, const char *path, api_error *err)
+{
+    return create(s, a, path, false, err);
+}
+
+dt_model *api_dt_create_envelope(const api_spec *s, const api_axle *a, const char *path,
+                                 api_error *err)
+{
+    return create(s, a, path, true, err);
+}
+
+static dt_model *create(const api_spec *s, const api_axle *a, const char *path, bool envelope_only,
+                        api_error *err)
 {
     const api_drivetrain *d = &a->drivetrain;
     const api_motor *m = &d->motor;
@@ -109,9 +124,14 @@ dt_model *api_dt_create(const api_spec *s, const api_axle *a, const char *path, 
                     .inertia_kg_m2 = d->gearbox.inertia_kgm2},
         .wheel_radius_m = s->vehicle.wheel_radius_m};
     inverter_params(&d->inverter, &spec.inverter);
+    if (envelope_only) { /* the envelope needs ratings and gearbox only: skip the loss model */
+        spec.motor.kind = MOT_LOSS_POLYNOMIAL;
+        spec.motor.poly = (mot_poly){.n = 1};
+        spec.inverter = (inv_params){.model = INV_IDEAL};
+    }
     double *w = NULL;
     const api_losses *l = &m->losses;
-    if (spec.motor.kind == MOT_LOSS_POLYNOMIAL)
+    if (spec.motor.kind == MOT_LOSS_POLYNOMIAL && !envelope_only)
         poly_params(l, &spec.motor.poly);
     if (spec.motor.kind == MOT_LOSS_TABLE) {
         w = calloc(l->speed_rpm.n, sizeof *w);

@@ -21,4 +21,9 @@ void api_battery_params(const api_battery *b, bat_params *out);
  * Ownership: returns a new model (dt_model_free), or NULL with err set. */
 dt_model *api_dt_create(const api_spec *s, const api_axle *a, const char *path, api_error *err);
 
+/* The same drivetrain with its envelope only (ratings and gearbox; no loss model built):
+ * what the performance figures need, in microseconds instead of a motor tabulation. */
+dt_model *api_dt_create_envelope(const api_spec *s, const api_axle *a, const char *path,
+                                 api_error *err);
+
 #endif

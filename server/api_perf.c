@@ -54,7 +54,7 @@ static int setup(const api_spec *s, perf_setup *p, api_error *err)
         p->n_dt[i] = api_axle_drivetrains(axles[i]);
         if (p->n_dt[i] == 0)
             continue;
-        p->dt[i] = api_dt_create(s, axles[i], paths[i], err);
+        p->dt[i] = api_dt_create_envelope(s, axles[i], paths[i], err);
         if (!p->dt[i]) {
             teardown(p);
             return -1;

@@ -11,6 +11,7 @@ int cli_cycles(int argc, char **argv);
 int cli_presets(int argc, char **argv);
 int cli_simulate(int argc, char **argv);
 int cli_batch(int argc, char **argv);
+int cli_size(int argc, char **argv);
 /* Print a usage error (fmt has one %s for arg) as a JSON error; returns 2. */
 int cli_usage_error(const char *fmt, const char *arg);
 int cli_perf(int argc, char **argv);

@@ -7,6 +7,7 @@
 #include "api_losses.h"
 #include "api_map.h"
 #include "api_sim.h"
+#include "api_size.h"
 #include "api_perf.h"
 #include "api_spec.h"
 #include "cli.h"
@@ -273,6 +274,31 @@ int cli_simulate(int argc, char **argv)
     const int ok = rows && fputs(rows, stdout) >= 0 && fflush(stdout) == 0;
     free(rows);
     return ok ? 0 : 1;
+}
+
+int cli_size(int argc, char **argv)
+{
+    if (wants_help(argc, argv)) {
+        printf("usage: evtorque size REQUIREMENTS.json\n\n"
+               "Size the drivetrains and the battery of a base spec for requirements:\n"
+               "{\"base\": SPEC, \"requirements\": {\"top_speed_kmh\", \"accel_0_100_s\",\n"
+               "\"gradeability\": [{\"grade_pct\", \"speed_kmh\"}], \"start_grade_pct\", \"range_km\",\n"
+               "\"range_cycle\"}, \"constraints\": {\"motor_max_speed_rpm\", \"dc_link_voltage_v\",\n"
+               "\"battery_specific_energy_wh_per_kg\", \"battery_energy_density_wh_per_l\",\n"
+               "\"motor_power_density_kw_per_kg\"}}. Prints {\"design\": SPEC, \"binding\", ...};\n"
+               "an impossible requirement is refused with its name and by how much.\n");
+        return 0;
+    }
+    if (argc != 1 || (argv[0][0] == '-' && argv[0][1]))
+        return usage_error("usage: evtorque size REQUIREMENTS.json%s", "");
+    api_error err = {0};
+    size_t len = 0;
+    char *text = read_all(argv[0], &len, &err);
+    if (!text)
+        return print_error(&err);
+    cJSON *out = api_size_run(text, len, &err);
+    free(text);
+    return out ? print_json(out) : print_error(&err);
 }
 
 static int print_cycle_csv(const cyc_trace *c)

@@ -13,6 +13,7 @@ static const struct {
     const char *usage;
 } commands[] = {
     {"simulate", cli_simulate, "simulate SPEC.json      energy, losses and savings over a cycle"},
+    {"size", cli_size, "size REQUIREMENTS.json  component sizing from requirements"},
     {"batch", cli_batch, "batch DIR_OR_JSONL      many specs in threads, one line each"},
     {"perf", cli_perf, "perf SPEC.json          top speed, gradeability, 0-100 km/h, braking"},
     {"map", cli_map, "map SPEC.json           switching torque and I-CA maps"},

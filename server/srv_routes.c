@@ -12,6 +12,7 @@
 #include "api_map.h"
 #include "api_perf.h"
 #include "api_sim.h"
+#include "api_size.h"
 #include "srv.h"
 #include "version.h"
 
@@ -212,6 +213,17 @@ static void performance(srv_server *s, const char *param, const char *body, size
     with_spec(body, len, out, api_perf_run);
 }
 
+static void sizing(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out)
+{
+    (void)s, (void)param;
+    api_error e = {0};
+    cJSON *j = api_size_run(body, len, &e);
+    if (j)
+        srv_reply_json(out, 200, j);
+    else
+        srv_reply_error(out, &e);
+}
+
 static const srv_route routes[] = {
     {"GET", "/api/v1/health", false, false, false, health, "health"},
     {"GET", "/api/v1/presets", false, false, false, presets, "presets"},
@@ -224,6 +236,7 @@ static const srv_route routes[] = {
     {"POST", "/api/v1/maps", false, true, true, maps, "maps"},
     {"POST", "/api/v1/losses", false, true, true, losses, "losses"},
     {"POST", "/api/v1/performance", false, true, true, performance, "performance"},
+    {"POST", "/api/v1/sizing", false, true, true, sizing, "sizing"},
     {"POST", "/api/v1/jobs", false, false, true, srv_jobs_post, "jobs_post"},
     {"GET", "/api/v1/jobs/", true, false, false, srv_jobs_get, "job"},
     {"GET", "/metrics", false, false, false, metrics, "metrics"},

@@ -233,6 +233,33 @@ check(rows[0].startswith("index,source,strategy"), "batch CSV header")
 n_bad = len([i for i in bad_at if i % 4 == 1])
 check(len(rows) == 1 + 2 * (50 - n_bad) + n_bad, "shard 1/4: 50 specs, %d of them bad" % n_bad)
 
+# size: the design meets every requirement when checked again, the binding one with equality;
+# the mass fixed point does not depend on where it starts; an impossible requirement is named
+req = {"top_speed_kmh": 180, "accel_0_100_s": 6.5, "gradeability": [{"grade_pct": 12, "speed_kmh": 60}],
+       "start_grade_pct": 30, "range_km": 400, "range_cycle": "wltc_class3b"}
+sz = run_json(["size", spec_file({"base": {"preset": "quad-suv"}, "requirements": req})])
+check(sz["converged"] and "accel_0_100_s" in sz["binding"], "sizing converged, 0-100 binding")
+pf = run_json(["perf", spec_file(dict(sz["design"], options=dict(sz["design"]["options"], gradeability_speeds_kmh=[60])))])
+check(pf["top_speed_kmh"] >= 0.99 * 180 and pf["start_grade_pct"] >= 0.99 * 30, "perf meets top speed and start grade")
+check(abs(pf["accel_0_100_s"] - 6.5) <= 0.01 * 6.5 and abs(pf["accel_0_100_s"] - 6.5) < 1e-3, "the binding 0-100 time is met with equality")
+check(pf["gradeability"][0]["grade_pct"] >= 0.99 * 12, "gradeability met")
+sm = run_json(["simulate", spec_file(dict(sz["design"], strategies=["ICA"]))])
+check(sm["results"]["ICA"]["range_km"] >= 0.99 * 400, "simulate meets the range")
+check(abs(sm["results"]["ICA"]["range_km"] - sz["requirements"]["range_km"]["achieved"]) < 1e-6, "reported range is simulate's")
+lo, hi = sz["drivetrains"]["front"]["ratio_window"]
+check(lo <= sz["drivetrains"]["front"]["ratio"] <= hi, "the chosen ratio lies in its window")
+sz2 = run_json(["size", spec_file({"base": {"preset": "quad-suv"}, "requirements": req,
+                                   "constraints": {"start_mass_kg": 3500}})])
+check(abs(sz2["vehicle_mass_kg"] - sz["vehicle_mass_kg"]) < 0.5 and
+      sz2["design"]["battery"]["cells_parallel"] == sz["design"]["battery"]["cells_parallel"] and
+      abs(sz2["power_scale"] - sz["power_scale"]) < 1e-3 * sz["power_scale"],
+      "the fixed point is independent of the start mass (%.2f vs %.2f kg)" % (sz2["vehicle_mass_kg"], sz["vehicle_mass_kg"]))
+rc, out, err = run(["size", spec_file({"base": {"preset": "quad-suv"}, "requirements": dict(req, accel_0_100_s=0.5)})])
+e = json.loads(err)["error"] if rc == 2 else {}
+check(e.get("code") == "infeasible" and e.get("path") == "/requirements/accel_0_100_s", "0.5 s to 100 km/h is infeasible, by name")
+rc, _, err = run(["size", spec_file({"base": {"preset": "quad-suv"}, "requirements": {"top_speed_kmh": -1}})])
+check(rc == 2 and "/requirements/top_speed_kmh" in err, "a bad requirement names its path")
+
 # errors: exit 2, one JSON object on stderr naming the path
 rc, out, err = run(["perf", spec_file({"preset": "quad-suv", "vehicle": {"mass_kg": -5}})])
 check(rc == 2 and out == "", "bad spec exit 2, nothing on stdout")
@@ -246,7 +273,7 @@ rc, _, _ = run(["frobnicate"])
 check(rc == 2, "unknown command exit 2")
 rc, _, _ = run([])
 check(rc == 2, "no command exit 2")
-for cmd in ("simulate", "batch", "perf", "losses", "map", "cycles", "presets", "schema"):
+for cmd in ("simulate", "size", "batch", "perf", "losses", "map", "cycles", "presets", "schema"):
     rc, out, _ = run([cmd, "--help"])
     check(rc == 0 and "usage: evtorque " + cmd in out, "%s --help" % cmd)
 rc, out, _ = run(["--help"])

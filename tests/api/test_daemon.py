@@ -115,7 +115,8 @@ check(st == 200 and ct.startswith("text/css"), "static MIME type")
 cases = [("simulate", "/api/v1/simulate", {"preset": "quad-suv", "cycle": "udds", "strategies": ["ED", "ICA", "OPT"]}),
          ("map", "/api/v1/maps", {"preset": "model3-awd"}),
          ("losses", "/api/v1/losses", {"preset": "model3-awd"}),
-         ("perf", "/api/v1/performance", {"preset": "quad-suv"})]
+         ("perf", "/api/v1/performance", {"preset": "quad-suv"}),
+         ("size", "/api/v1/sizing", {"base": {"preset": "quad-suv"}, "requirements": {"accel_0_100_s": 7, "range_km": 300}})]
 for cmd, path, spec in cases:
     st, body = d.json("POST", path, spec)
     mine = cli([cmd], spec)

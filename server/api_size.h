@@ -1,0 +1,20 @@
+/*
+ * api_size.h - `evtorque size REQUIREMENTS.json` / POST /api/v1/sizing: component sizing
+ * from performance and range requirements (MODEL.md 6, thesis 4.3): drivetrain peak torque
+ * and power, gear ratio within its feasible window, battery cells, and the vehicle mass at the
+ * fixed point where battery and motor mass no longer change the consumption.
+ * Thread-safety: reentrant.
+ */
+#ifndef API_SIZE_H
+#define API_SIZE_H
+
+#include <cjson/cJSON.h>
+
+#include "api_error.h"
+
+/* {"base": SPEC, "requirements": {...}, "constraints": {...}} as JSON text. Ownership: a new
+ * cJSON {"design": SPEC, "binding": [...], ...}, or NULL with err (422 "infeasible" naming the
+ * requirement and by how much). */
+cJSON *api_size_run(const char *text, size_t len, api_error *err);
+
+#endif
