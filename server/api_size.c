@@ -462,41 +462,18 @@ static cJSON *battery_info(const api_spec *s, double density_wh_l)
     return o;
 }
 
-cJSON *api_size_run(const char *text, size_t len, api_error *err)
+/* Size a base spec (JSON, presets allowed) for decoded requirements. Ownership: new cJSON. */
+static cJSON *size_from(const cJSON *b, const size_req *rq, api_error *err)
 {
-    cJSON *doc = api_json_parse(text, len, err);
-    if (!doc)
-        return NULL;
     cJSON *out = NULL, *base_norm = NULL, *design_doc = NULL, *perf = NULL, *sim = NULL;
     api_spec base = {0}, des = {0};
-    size_req r = {0};
-    cJSON *norm = NULL;
-    for (const cJSON *c = doc->child; cJSON_IsObject(doc) && c; c = c->next)
-        if (strcmp(c->string, "base") && strcmp(c->string, "requirements") && strcmp(c->string, "constraints")) {
-            char p[96];
-            api_fail(err, 422, "unknown_key", api_path_join(p, sizeof p, "", c->string),
-                     "unknown key \"%s\"; expected base, requirements, constraints", c->string);
-            goto done;
-        }
-    const cJSON *b = cJSON_GetObjectItemCaseSensitive(doc, "base");
-    if (!cJSON_IsObject(b)) {
-        api_fail(err, 422, "missing", "/base", "/base: expected a spec or {\"preset\": NAME}");
-        goto done;
-    }
+    size_req r = *rq;
     if (api_spec_decode(b, &base, err)) {
         char inner[sizeof err->path];
         snprintf(inner, sizeof inner, "%s", err->path);
         snprintf(err->path, sizeof err->path, "/base%.250s", inner);
         goto done;
     }
-    if (api_decode_object(cJSON_GetObjectItemCaseSensitive(doc, "requirements"), &req_desc, &r,
-                          "/requirements", &norm, err))
-        goto done;
-    cJSON_Delete(norm);
-    norm = NULL;
-    if (api_decode_object(cJSON_GetObjectItemCaseSensitive(doc, "constraints"), &con_desc, &r,
-                          "/constraints", &norm, err))
-        goto done;
     base_norm = cJSON_Duplicate(base.normalized, 1);
     set_grade_speeds(base_norm, &r);
     const api_motor *mf = &base.front.drivetrain.motor, *mr = &base.rear.drivetrain.motor;
@@ -504,7 +481,8 @@ cJSON *api_size_run(const char *text, size_t len, api_error *err)
                               api_axle_drivetrains(&base.rear) ? mr->peak_power_w : 0.0);
     const double t_top = fmax(api_axle_drivetrains(&base.front) ? mf->peak_torque_nm : 0.0,
                               api_axle_drivetrains(&base.rear) ? mr->peak_torque_nm : 0.0);
-    design d = {.s = 1.0, .s_max = fmin(S_MAX_CAP, 0.999 * fmin(2e6 / p_top, 20000.0 / t_top)), .cells_series = base.battery.cells_series,
+    design d = {.s = 1.0, .s_max = fmin(S_MAX_CAP, 0.999 * fmin(2e6 / p_top, 20000.0 / t_top)),
+                .cells_series = base.battery.cells_series,
                 .cells_parallel = base.battery.cells_parallel, .cell_mass_kg = base.battery.cell_mass_kg};
     const double mean_ocv = api_battery_nominal_voltage_v(&base.battery) / base.battery.cells_series;
     if (!isnan(r.dc_link_voltage_v))
@@ -544,10 +522,316 @@ cJSON *api_size_run(const char *text, size_t len, api_error *err)
 done:
     cJSON_Delete(perf);
     cJSON_Delete(sim);
-    cJSON_Delete(norm);
     cJSON_Delete(design_doc);
     cJSON_Delete(base_norm);
     api_spec_free(&des);
+    api_spec_free(&base);
+    return out;
+}
+
+/* The request's top level: base, requirements, constraints (and sweep when allowed). */
+static int parse_request(const cJSON *doc, bool sweep_ok, size_req *r, api_error *err)
+{
+    if (!cJSON_IsObject(doc))
+        return api_fail(err, 422, "wrong_type", "", "expected {\"base\", \"requirements\", \"constraints\"}");
+    for (const cJSON *c = doc->child; c; c = c->next)
+        if (strcmp(c->string, "base") && strcmp(c->string, "requirements") &&
+            strcmp(c->string, "constraints") && !(sweep_ok && !strcmp(c->string, "sweep"))) {
+            char p[96];
+            return api_fail(err, 422, "unknown_key", api_path_join(p, sizeof p, "", c->string),
+                            "unknown key \"%s\"; expected base, requirements, constraints%s", c->string,
+                            sweep_ok ? ", sweep" : "");
+        }
+    if (!cJSON_IsObject(cJSON_GetObjectItemCaseSensitive(doc, "base")))
+        return api_fail(err, 422, "missing", "/base", "/base: expected a spec or {\"preset\": NAME}");
+    cJSON *norm = NULL;
+    memset(r, 0, sizeof *r);
+    if (api_decode_object(cJSON_GetObjectItemCaseSensitive(doc, "requirements"), &req_desc, r,
+                          "/requirements", &norm, err))
+        return -1;
+    cJSON_Delete(norm);
+    norm = NULL;
+    const int rc = api_decode_object(cJSON_GetObjectItemCaseSensitive(doc, "constraints"), &con_desc, r,
+                                     "/constraints", &norm, err);
+    cJSON_Delete(norm);
+    return rc;
+}
+
+cJSON *api_size_run(const char *text, size_t len, api_error *err)
+{
+    cJSON *doc = api_json_parse(text, len, err);
+    if (!doc)
+        return NULL;
+    size_req r;
+    cJSON *out = parse_request(doc, false, &r, err) ? NULL
+                 : size_from(cJSON_GetObjectItemCaseSensitive(doc, "base"), &r, err);
+    cJSON_Delete(doc);
+    return out;
+}
+
+/* ---------- sweeps: gear ratio x technology x front power share (thesis 5.3) ---------- */
+
+#include <pthread.h>
+
+#define SWEEP_POINTS_MAX 500
+
+typedef struct sweep {
+    const cJSON *base;       /* normalised base spec */
+    size_req req;
+    bool size;               /* requirements given: each point is sized first */
+    double ratios[32], shares[32];
+    int techs[3];
+    char cycles[8][64];
+    size_t n_ratio, n_share, n_tech, n_cycle, n_points;
+    cJSON **results;
+    pthread_mutex_t lock;    /* guards next and done */
+    size_t next, done;
+    void (*progress)(void *, size_t, size_t);
+    void *ctx;
+} sweep;
+
+static const char *const tech_names[] = {"pmsm", "im", "srm"};
+
+static int sweep_numbers(const cJSON *o, const char *key, double lo, double hi, double *out,
+                         size_t *n, api_error *err)
+{
+    char p[96];
+    snprintf(p, sizeof p, "/sweep/%s", key);
+    const cJSON *a = cJSON_GetObjectItemCaseSensitive(o, key);
+    if (!a)
+        return 0;
+    if (!cJSON_IsArray(a) || cJSON_GetArraySize(a) < 1 || cJSON_GetArraySize(a) > 32)
+        return api_fail(err, 422, "wrong_type", p, "%s: expected 1 to 32 numbers", p);
+    *n = 0;
+    for (const cJSON *c = a->child; c; c = c->next) {
+        char q[112];
+        if (api_get_number(c, api_path_index(q, sizeof q, p, *n), lo, hi, &out[*n], err))
+            return -1;
+        (*n)++;
+    }
+    return 0;
+}
+
+static int parse_sweep(const cJSON *o, const api_spec *base, sweep *sw, api_error *err)
+{
+    for (const cJSON *c = o ? o->child : NULL; c; c = c->next)
+        if (strcmp(c->string, "ratios") && strcmp(c->string, "technologies") &&
+            strcmp(c->string, "front_power_shares") && strcmp(c->string, "cycles")) {
+            char p[96];
+            return api_fail(err, 422, "unknown_key", api_path_join(p, sizeof p, "/sweep", c->string),
+                            "unknown key \"%s\" in /sweep; expected ratios, technologies, front_power_shares, cycles", c->string);
+        }
+    const api_axle *f = &base->front, *r = &base->rear;
+    const double pf = api_axle_drivetrains(f) * f->drivetrain.motor.peak_power_w;
+    const double pr = api_axle_drivetrains(r) * r->drivetrain.motor.peak_power_w;
+    sw->ratios[0] = (api_axle_drivetrains(f) ? f : r)->drivetrain.gearbox.ratio;
+    sw->shares[0] = pf / (pf + pr);
+    sw->techs[0] = (int)(api_axle_drivetrains(f) ? f : r)->drivetrain.motor.technology;
+    sw->n_ratio = sw->n_share = sw->n_tech = 1;
+    snprintf(sw->cycles[0], 64, "%s", sw->req.range_cycle[0] ? sw->req.range_cycle : "wltc_class3b");
+    sw->n_cycle = 1;
+    if (sweep_numbers(o, "ratios", 0.5, 40.0, sw->ratios, &sw->n_ratio, err) ||
+        sweep_numbers(o, "front_power_shares", 0.0, 1.0, sw->shares, &sw->n_share, err))
+        return -1;
+    const cJSON *t = cJSON_GetObjectItemCaseSensitive(o, "technologies");
+    if (t) {
+        sw->n_tech = 0;
+        for (const cJSON *c = cJSON_IsArray(t) ? t->child : NULL; c && sw->n_tech < 3; c = c->next) {
+            int k = -1;
+            for (int j = 0; j < 3; j++)
+                if (cJSON_IsString(c) && !strcmp(c->valuestring, tech_names[j]))
+                    k = j;
+            if (k < 0)
+                return api_fail(err, 422, "invalid_value", "/sweep/technologies",
+                                "/sweep/technologies: expected \"pmsm\", \"im\" or \"srm\"");
+            sw->techs[sw->n_tech++] = k;
+        }
+        if (!sw->n_tech)
+            return api_fail(err, 422, "wrong_type", "/sweep/technologies", "/sweep/technologies: expected 1 to 3 names");
+    }
+    const cJSON *cy = cJSON_GetObjectItemCaseSensitive(o, "cycles");
+    if (cy) {
+        sw->n_cycle = 0;
+        for (const cJSON *c = cJSON_IsArray(cy) ? cy->child : NULL; c && sw->n_cycle < 8; c = c->next) {
+            if (!cJSON_IsString(c) || !cyc_builtin_find(c->valuestring))
+                return api_fail(err, 422, "unknown_cycle", "/sweep/cycles", "/sweep/cycles: expected up to 8 built-in cycle names");
+            snprintf(sw->cycles[sw->n_cycle++], 64, "%s", c->valuestring);
+        }
+        if (!sw->n_cycle)
+            return api_fail(err, 422, "wrong_type", "/sweep/cycles", "/sweep/cycles: expected 1 to 8 names");
+    }
+    sw->n_points = sw->n_ratio * sw->n_share * sw->n_tech;
+    if (sw->n_points > SWEEP_POINTS_MAX)
+        return api_fail(err, 422, "too_many", "/sweep", "/sweep: %zu points, at most %d", sw->n_points, SWEEP_POINTS_MAX);
+    return 0;
+}
+
+/* The base with one sweep point's ratio, technology and front power share. New cJSON. */
+static cJSON *point_spec(const sweep *sw, double ratio, int tech, double share)
+{
+    cJSON *s = cJSON_Duplicate(sw->base, 1);
+    static const char *const axles[2] = {"front", "rear"};
+    double p[2] = {0, 0};
+    for (int k = 0; k < 2; k++) {
+        const cJSON *m = at(s, axles[k], "drivetrain", "motor");
+        const double n = !strcmp(cJSON_GetStringValue(at(s, axles[k], "layout", NULL)), "independent") ? 2 : 1;
+        p[k] = m ? n * num(m, "peak_power_w") : 0.0;
+    }
+    const double share0 = p[0] / (p[0] + p[1]);
+    for (int k = 0; k < 2; k++) {
+        cJSON *m = at(s, axles[k], "drivetrain", "motor");
+        if (!m)
+            continue;
+        cJSON_ReplaceItemInObjectCaseSensitive(m, "technology", cJSON_CreateString(tech_names[tech]));
+        set_num(at(s, axles[k], "drivetrain", "gearbox"), "ratio", ratio);
+        const double f = (p[0] > 0 && p[1] > 0) ? (k == 0 ? share / share0 : (1 - share) / (1 - share0)) : 1.0;
+        const char *keys[] = {"peak_torque_nm", "peak_power_w", "continuous_torque_nm", "continuous_power_w"};
+        for (int j = 0; j < 4; j++)
+            set_num(m, keys[j], f * num(m, keys[j]));
+    }
+    return s;
+}
+
+static double installed_power(const cJSON *spec)
+{
+    double p = 0.0;
+    static const char *const axles[2] = {"front", "rear"};
+    for (int k = 0; k < 2; k++) {
+        const cJSON *m = at((cJSON *)spec, axles[k], "drivetrain", "motor");
+        const char *lay = cJSON_GetStringValue(at((cJSON *)spec, axles[k], "layout", NULL));
+        if (m && lay)
+            p += (!strcmp(lay, "independent") ? 2 : 1) * num(m, "peak_power_w");
+    }
+    return p;
+}
+
+static cJSON *point_run(const sweep *sw, size_t i)
+{
+    const size_t it = i % sw->n_tech, is = (i / sw->n_tech) % sw->n_share, ir = i / (sw->n_tech * sw->n_share);
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddNumberToObject(o, "ratio", sw->ratios[ir]);
+    cJSON_AddStringToObject(o, "technology", tech_names[sw->techs[it]]);
+    cJSON_AddNumberToObject(o, "front_power_share", sw->shares[is]);
+    cJSON *spec = point_spec(sw, sw->ratios[ir], sw->techs[it], sw->shares[is]);
+    api_error e = {0};
+    if (sw->size) {
+        cJSON *sized = size_from(spec, &sw->req, &e);
+        cJSON_Delete(spec);
+        spec = sized ? cJSON_DetachItemFromObjectCaseSensitive(sized, "design") : NULL;
+        if (sized)
+            cJSON_AddItemToObject(o, "binding", cJSON_DetachItemFromObjectCaseSensitive(sized, "binding"));
+        cJSON_Delete(sized);
+    }
+    if (!spec) {
+        cJSON_AddBoolToObject(o, "feasible", false);
+        cJSON_AddItemToObject(o, "error", cJSON_DetachItemFromObjectCaseSensitive(api_error_to_json(&e), "error"));
+        return o;
+    }
+    cJSON_AddBoolToObject(o, "feasible", true);
+    cJSON_AddNumberToObject(o, "installed_power_w", installed_power(spec));
+    cJSON_AddNumberToObject(o, "vehicle_mass_kg", num(cJSON_GetObjectItemCaseSensitive(spec, "vehicle"), "mass_kg"));
+    cJSON *cyc = cJSON_AddObjectToObject(o, "cycles");
+    for (size_t c = 0; c < sw->n_cycle; c++) {
+        cJSON_DeleteItemFromObjectCaseSensitive(spec, "cycle");
+        cJSON_AddStringToObject(spec, "cycle", sw->cycles[c]);
+        cJSON_DeleteItemFromObjectCaseSensitive(spec, "strategies");
+        api_spec d;
+        cJSON *res = api_spec_decode(spec, &d, &e) == 0 ? api_simulate_run(&d, &e) : NULL;
+        if (res)
+            api_spec_free(&d);
+        cJSON *cc = cJSON_AddObjectToObject(cyc, sw->cycles[c]);
+        if (!res) {
+            cJSON_AddItemToObject(cc, "error", cJSON_DetachItemFromObjectCaseSensitive(api_error_to_json(&e), "error"));
+            continue;
+        }
+        cJSON *en = cJSON_AddObjectToObject(cc, "battery_energy_wh");
+        for (const cJSON *r = at(res, "results", NULL, NULL)->child; r; r = r->next)
+            cJSON_AddNumberToObject(en, r->string, num(r, "battery_energy_wh"));
+        cJSON_AddItemToObject(cc, "savings_pct", cJSON_DetachItemFromObjectCaseSensitive(res, "savings_pct"));
+        cJSON_Delete(res);
+    }
+    cJSON_Delete(spec);
+    return o;
+}
+
+static void *sweep_worker(void *arg)
+{
+    sweep *sw = arg;
+    for (;;) {
+        pthread_mutex_lock(&sw->lock);
+        const size_t i = sw->next < sw->n_points ? sw->next++ : sw->n_points;
+        pthread_mutex_unlock(&sw->lock);
+        if (i >= sw->n_points)
+            return NULL;
+        sw->results[i] = point_run(sw, i);
+        pthread_mutex_lock(&sw->lock);
+        sw->done++;
+        if (sw->progress)
+            sw->progress(sw->ctx, sw->done, sw->n_points);
+        pthread_mutex_unlock(&sw->lock);
+    }
+}
+
+/* Points not dominated in (installed power, OPT energy on the first cycle). */
+static cJSON *pareto(const sweep *sw)
+{
+    cJSON *front = cJSON_CreateArray();
+    for (size_t i = 0; i < sw->n_points; i++) {
+        const cJSON *a = sw->results[i];
+        const double pa = num(a, "installed_power_w");
+        const double ea = num(at((cJSON *)a, "cycles", sw->cycles[0], "battery_energy_wh"), "OPT");
+        if (isnan(pa) || isnan(ea))
+            continue;
+        bool dominated = false;
+        for (size_t j = 0; j < sw->n_points && !dominated; j++) {
+            const double pb = num(sw->results[j], "installed_power_w");
+            const double eb = num(at(sw->results[j], "cycles", sw->cycles[0], "battery_energy_wh"), "OPT");
+            dominated = j != i && pb <= pa && eb <= ea && (pb < pa || eb < ea);
+        }
+        if (!dominated)
+            cJSON_AddItemToArray(front, cJSON_CreateNumber((double)i));
+    }
+    return front;
+}
+
+cJSON *api_size_sweep(const char *text, size_t len, int jobs, void (*progress)(void *, size_t, size_t),
+                      void *ctx, api_error *err)
+{
+    cJSON *doc = api_json_parse(text, len, err);
+    if (!doc)
+        return NULL;
+    sweep sw = {.progress = progress, .ctx = ctx};
+    api_spec base = {0};
+    cJSON *out = NULL;
+    if (parse_request(doc, true, &sw.req, err) ||
+        api_spec_decode(cJSON_GetObjectItemCaseSensitive(doc, "base"), &base, err) ||
+        parse_sweep(cJSON_GetObjectItemCaseSensitive(doc, "sweep"), &base, &sw, err))
+        goto done;
+    sw.base = base.normalized;
+    sw.size = !isnan(sw.req.top_speed_kmh) || !isnan(sw.req.accel_0_100_s) || !isnan(sw.req.start_grade_pct) ||
+              !isnan(sw.req.range_km) || sw.req.n_grades > 0;
+    sw.results = calloc(sw.n_points, sizeof *sw.results);
+    pthread_mutex_init(&sw.lock, NULL);
+    pthread_t th[16];
+    int started = 0;
+    for (int k = 0; k < jobs && k < 16 && sw.results; k++)
+        started += pthread_create(&th[started], NULL, sweep_worker, &sw) == 0;
+    if (started == 0 && sw.results)
+        sweep_worker(&sw);
+    for (int k = 0; k < started; k++)
+        pthread_join(th[k], NULL);
+    pthread_mutex_destroy(&sw.lock);
+    out = cJSON_CreateObject();
+    cJSON *pts = cJSON_AddArrayToObject(out, "points");
+    cJSON_AddItemToObject(out, "pareto", sw.results ? pareto(&sw) : cJSON_CreateArray());
+    for (size_t i = 0; sw.results && i < sw.n_points; i++)
+        cJSON_AddItemToArray(pts, sw.results[i]);
+    cJSON *cy = cJSON_AddArrayToObject(out, "cycles");
+    for (size_t c = 0; c < sw.n_cycle; c++)
+        cJSON_AddItemToArray(cy, cJSON_CreateString(sw.cycles[c]));
+    cJSON_AddStringToObject(out, "pareto_axes", "installed_power_w, battery_energy_wh (OPT, first cycle)");
+    free(sw.results);
+done:
     api_spec_free(&base);
     cJSON_Delete(doc);
     return out;

@@ -17,4 +17,11 @@
  * requirement and by how much). */
 cJSON *api_size_run(const char *text, size_t len, api_error *err);
 
+/* The request plus "sweep": {"ratios", "technologies", "front_power_shares", "cycles"}: every
+ * combination (at most 500), sized for the requirements if any, simulated on every cycle with
+ * every strategy, in jobs threads; progress (may be NULL) is called after each point.
+ * Ownership: a new cJSON {"points": [...], "pareto": [indices], "cycles"}, or NULL with err. */
+cJSON *api_size_sweep(const char *text, size_t len, int jobs, void (*progress)(void *, size_t, size_t),
+                      void *ctx, api_error *err);
+
 #endif

@@ -16,6 +16,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #define CLI_INPUT_MAX (256u << 20) /* largest spec or cycle file read, bytes */
 
@@ -276,6 +277,12 @@ int cli_simulate(int argc, char **argv)
     return ok ? 0 : 1;
 }
 
+static void sweep_progress(void *ctx, size_t done, size_t total)
+{
+    (void)ctx;
+    fprintf(stderr, "\rsweep: %zu/%zu points%s", done, total, done == total ? "\n" : "");
+}
+
 int cli_size(int argc, char **argv)
 {
     if (wants_help(argc, argv)) {
@@ -286,17 +293,35 @@ int cli_size(int argc, char **argv)
                "\"range_cycle\"}, \"constraints\": {\"motor_max_speed_rpm\", \"dc_link_voltage_v\",\n"
                "\"battery_specific_energy_wh_per_kg\", \"battery_energy_density_wh_per_l\",\n"
                "\"motor_power_density_kw_per_kg\"}}. Prints {\"design\": SPEC, \"binding\", ...};\n"
-               "an impossible requirement is refused with its name and by how much.\n");
+               "an impossible requirement is refused with its name and by how much.\n\n"
+               "--sweep with \"sweep\": {\"ratios\", \"technologies\", \"front_power_shares\",\n"
+               "\"cycles\"} sizes and simulates every combination in --jobs threads and adds the\n"
+               "Pareto front of energy against installed power.\n");
         return 0;
     }
-    if (argc != 1 || (argv[0][0] == '-' && argv[0][1]))
-        return usage_error("usage: evtorque size REQUIREMENTS.json%s", "");
+    const char *path = NULL;
+    bool do_sweep = false;
+    long jobs = sysconf(_SC_NPROCESSORS_ONLN);
+    for (int i = 0; i < argc; i++) {
+        if (!strcmp(argv[i], "--sweep"))
+            do_sweep = true;
+        else if (!strcmp(argv[i], "--jobs") && i + 1 < argc)
+            jobs = strtol(argv[++i], NULL, 10);
+        else if (argv[i][0] == '-' && argv[i][1])
+            return usage_error("unknown option %.60s", argv[i]);
+        else
+            path = argv[i];
+    }
+    if (!path || jobs < 1 || jobs > 16)
+        return usage_error("usage: evtorque size REQUIREMENTS.json [--sweep] [--jobs 1..16]%s", "");
     api_error err = {0};
     size_t len = 0;
-    char *text = read_all(argv[0], &len, &err);
+    char *text = read_all(path, &len, &err);
     if (!text)
         return print_error(&err);
-    cJSON *out = api_size_run(text, len, &err);
+    cJSON *out = do_sweep ? api_size_sweep(text, len, (int)jobs, isatty(STDERR_FILENO) ? sweep_progress : NULL,
+                                           NULL, &err)
+                          : api_size_run(text, len, &err);
     free(text);
     return out ? print_json(out) : print_error(&err);
 }

@@ -260,6 +260,27 @@ check(e.get("code") == "infeasible" and e.get("path") == "/requirements/accel_0_
 rc, _, err = run(["size", spec_file({"base": {"preset": "quad-suv"}, "requirements": {"top_speed_kmh": -1}})])
 check(rc == 2 and "/requirements/top_speed_kmh" in err, "a bad requirement names its path")
 
+# size --sweep: every combination, sized and simulated; the Pareto front is the non-dominated set
+sw = {"base": {"preset": "quad-suv"}, "requirements": {"accel_0_100_s": 8},
+      "sweep": {"ratios": [9, 10.5], "technologies": ["pmsm", "im"], "front_power_shares": [0.5], "cycles": ["udds"]}}
+rs = run_json(["size", spec_file(sw), "--sweep", "--jobs", "2"])
+pts = rs["points"]
+check(len(pts) == 4 and all(p["feasible"] for p in pts), "4 sweep points, all feasible")
+check(sorted((p["ratio"], p["technology"]) for p in pts) == [(9, "im"), (9, "pmsm"), (10.5, "im"), (10.5, "pmsm")], "sweep grid")
+def opt(p):
+    return p["cycles"]["udds"]["battery_energy_wh"]["OPT"]
+front = set(rs["pareto"])
+for i, a in enumerate(pts):
+    dom = any(j != i and b["installed_power_w"] <= a["installed_power_w"] and opt(b) <= opt(a) and
+              (b["installed_power_w"] < a["installed_power_w"] or opt(b) < opt(a)) for j, b in enumerate(pts))
+    check((i in front) == (not dom), "Pareto membership of point %d" % i)
+im = [p for p in pts if p["technology"] == "im"][0]
+pm = [p for p in pts if p["technology"] == "pmsm"][0]
+check(im["cycles"]["udds"]["savings_pct"]["CA"]["vs_ED"] > pm["cycles"]["udds"]["savings_pct"]["CA"]["vs_ED"],
+      "induction machines gain more from CA than PMSMs (idle losses)")
+rc, _, err = run(["size", spec_file(dict(sw, sweep={"technologies": ["dc"]})), "--sweep"])
+check(rc == 2 and "/sweep/technologies" in err, "a bad sweep names its path")
+
 # errors: exit 2, one JSON object on stderr naming the path
 rc, out, err = run(["perf", spec_file({"preset": "quad-suv", "vehicle": {"mass_kg": -5}})])
 check(rc == 2 and out == "", "bad spec exit 2, nothing on stdout")

@@ -8,6 +8,7 @@
 #include "dt.h"
 #include "api_model.h"
 #include "api_sim.h"
+#include "api_size.h"
 #include "sim.h"
 #include "veh.h"
 
@@ -188,6 +189,34 @@ static double bench_sim(const char *preset)
     return sink;
 }
 
+/* Time to size one vehicle, and sweep points per second with 2 threads. */
+static double bench_size(void)
+{
+    static const char req[] =
+        "{\"base\": {\"preset\": \"quad-suv\"}, \"requirements\": {\"top_speed_kmh\": 180, "
+        "\"accel_0_100_s\": 6.5, \"gradeability\": [{\"grade_pct\": 12, \"speed_kmh\": 60}], "
+        "\"start_grade_pct\": 30, \"range_km\": 400}}";
+    static const char sw[] =
+        "{\"base\": {\"preset\": \"quad-suv\"}, \"requirements\": {\"accel_0_100_s\": 7, \"range_km\": 350}, "
+        "\"sweep\": {\"ratios\": [9, 10.5], \"technologies\": [\"pmsm\", \"im\", \"srm\"], "
+        "\"front_power_shares\": [0.5, 0.7], \"cycles\": [\"wltc_class3b\"]}}";
+    api_error err;
+    double t0 = now_s();
+    cJSON *a = api_size_run(req, strlen(req), &err);
+    const double t_size = now_s() - t0;
+    t0 = now_s();
+    cJSON *b = api_size_sweep(sw, strlen(sw), 2, NULL, NULL, &err);
+    const double t_sweep = now_s() - t0;
+    const int n = b ? cJSON_GetArraySize(cJSON_GetObjectItem(b, "points")) : 0;
+    printf("sizing one vehicle (quad-suv, five requirements): %.0f ms\n", t_size * 1e3);
+    printf("sizing sweep, %d points (sized, simulated, five strategies), 2 threads: %.2f s = %.1f points/s\n",
+           n, t_sweep, n / t_sweep);
+    const double sink = (a ? 1.0 : 0.0) + n;
+    cJSON_Delete(a);
+    cJSON_Delete(b);
+    return sink;
+}
+
 int main(void)
 {
     api_spec spec;
@@ -227,6 +256,7 @@ int main(void)
     sink += bench_maps();
     sink += bench_sim("quad-suv");
     sink += bench_sim("model3-awd");
+    sink += bench_size();
     api_spec_free(&spec);
     return sink > 0.0 ? 0 : 1;
 }
