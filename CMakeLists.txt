@@ -106,5 +106,11 @@ add_test(NAME api.daemon COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR
   $<TARGET_FILE:evtorqued> $<TARGET_FILE:evtorque> ${CMAKE_CURRENT_SOURCE_DIR})
 set_tests_properties(api.daemon PROPERTIES TIMEOUT 600)
 
+# The dashboard in Debian's chromium through playwright-core (make installs both).
+find_program(NODE_EXECUTABLE node REQUIRED)
+add_test(NAME browser.dashboard COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/browser/dashboard.test.mjs
+  $<TARGET_FILE:evtorqued> ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(browser.dashboard PROPERTIES TIMEOUT 600 RUN_SERIAL ON)
+
 add_executable(bench_core tests/bench/bench_core.c)
 target_link_libraries(bench_core PRIVATE evapi ev_flags)

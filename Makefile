@@ -7,14 +7,25 @@ SAN_BUILD  ?= build-san
 JOBS       ?= $(shell nproc 2>/dev/null || echo 2)
 CMAKE_ARGS ?=
 
-.PHONY: all deps build test test-plain test-sanitize bench run schema clean
+.PHONY: all deps build test test-plain test-sanitize bench run schema clean dashboard
 
 all: build
+
+# The dashboard's Plotly, from npm with the lockfile, served by the daemon from static/vendor.
+node_modules/plotly.js-dist-min/plotly.min.js: package.json package-lock.json
+	npm ci --no-audit --no-fund
+	touch $@
+
+static/vendor/plotly.min.js: node_modules/plotly.js-dist-min/plotly.min.js
+	mkdir -p static/vendor
+	cp $< $@
+
+dashboard: static/vendor/plotly.min.js
 
 deps:
 	@sh tools/deps.sh
 
-build: deps
+build: deps dashboard
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DEVTORQUE_WERROR=ON $(CMAKE_ARGS)
 	cmake --build $(BUILD) -j$(JOBS)
 
@@ -23,7 +34,7 @@ test: test-plain test-sanitize
 test-plain: build
 	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
 
-test-sanitize: deps
+test-sanitize: deps dashboard
 	cmake -S . -B $(SAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DEVTORQUE_WERROR=ON \
 	    -DEVTORQUE_SANITIZE=address,undefined $(CMAKE_ARGS)
 	cmake --build $(SAN_BUILD) -j$(JOBS)
@@ -44,4 +55,4 @@ schema: build
 	python3 tools/schema_doc.py schema/spec.json > docs/spec-reference.md
 
 clean:
-	rm -rf $(BUILD) $(SAN_BUILD)
+	rm -rf $(BUILD) $(SAN_BUILD) static/vendor

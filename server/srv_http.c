@@ -71,7 +71,8 @@ static enum MHD_Result send_reply(request *r)
     MHD_add_response_header(resp, "Content-Type", rep->content_type ? rep->content_type : "application/json");
     MHD_add_response_header(resp, "X-Content-Type-Options", "nosniff");
     if (rep->content_type && !strncmp(rep->content_type, "text/html", 9))
-        MHD_add_response_header(resp, "Content-Security-Policy", "default-src 'self'");
+        MHD_add_response_header(resp, "Content-Security-Policy",
+                                "default-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:");
     if (rep->status == 503)
         MHD_add_response_header(resp, "Retry-After", "1");
     if (rep->status == 413)

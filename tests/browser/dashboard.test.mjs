@@ -1,0 +1,124 @@
+// Browser test of the dashboard: playwright-core driving Debian's chromium (headless,
+// --no-sandbox) against a real evtorqued on 127.0.0.1 and a port picked here. Checks that the
+// first load draws every chart with data, that the numbers shown equal the API's, that a bad
+// field shows the server's error beside it, that exports download files, that the URL keeps
+// the spec, the keyboard shortcut, the maps tab and a narrow window. Screenshots go to
+// test-artifacts/. Usage: node dashboard.test.mjs EVTORQUED PROJECT_ROOT
+import { spawn } from "node:child_process";
+import fs from "node:fs";
+import net from "node:net";
+import os from "node:os";
+import path from "node:path";
+import { createRequire } from "node:module";
+
+const [evtorqued, rootArg] = process.argv.slice(2);
+const root = path.resolve(rootArg);
+const require = createRequire(path.join(root, "package.json"));
+const { chromium } = require("playwright-core");
+const artifacts = path.join(root, "test-artifacts");
+fs.mkdirSync(artifacts, { recursive: true });
+let passed = 0, failed = 0;
+const check = (cond, what) => { if (cond) passed++; else { failed++; console.log("FAILED:", what); } };
+
+const port = await new Promise((ok) => { const s = net.createServer(); s.listen(0, "127.0.0.1", () => { const p = s.address().port; s.close(() => ok(p)); }); });
+const tmp = fs.mkdtempSync(path.join(os.tmpdir(), "evt-dash-"));
+const daemon = spawn(evtorqued, ["--bind", "127.0.0.1", "--port", String(port), "--db", path.join(tmp, "db"),
+  "--static", path.join(root, "static")], { stdio: ["ignore", "ignore", "ignore"] });
+const base = `http://127.0.0.1:${port}`;
+for (let i = 0; i < 100; i++) {
+  try { if ((await fetch(base + "/api/v1/health")).ok) break; } catch (e) { await new Promise((r) => setTimeout(r, 100)); }
+}
+const browser = await chromium.launch({ executablePath: "/usr/bin/chromium", headless: true,
+  args: ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+    "--disable-component-update", "--disable-sync"] });
+try {
+  const context = await browser.newContext({ acceptDownloads: true, viewport: { width: 1300, height: 1000 } });
+  const page = await context.newPage();
+  const errors = [];
+  page.on("pageerror", (e) => errors.push(String(e)));
+  page.on("request", (r) => { if (!r.url().startsWith(base) && !r.url().startsWith("blob:") && !r.url().startsWith("data:")) errors.push("outside request " + r.url()); });
+  await page.goto(base + "/");
+  await page.waitForSelector("#energy tr[data-strategy='OPT']", { timeout: 60000 });
+  // every results chart has data
+  const counts = await page.evaluate(() => ["plot-losses", "plot-sankey", "plot-speed", "plot-torque", "plot-battery"]
+    .map((id) => (document.getElementById(id)._fullData || []).filter((t) => (t.x && t.x.length) || t.type === "sankey").length));
+  check(counts.every((n) => n > 0), "every results chart has data: " + counts);
+  await page.screenshot({ path: path.join(artifacts, "results.png"), fullPage: true });
+  // the numbers shown equal the API's for the same request
+  const api = await (await fetch(base + "/api/v1/simulate", { method: "POST", headers: { "Content-Type": "application/json" },
+    body: JSON.stringify({ preset: "quad-suv", cycle: "wltc_class3b", strategies: ["ED", "SA", "CA", "ICA", "OPT"], options: { traces: true } }) })).json();
+  const shown = await page.evaluate(() => Object.fromEntries([...document.querySelectorAll("#energy tr[data-strategy]")]
+    .map((tr) => [tr.dataset.strategy, [...tr.querySelectorAll("td")].map((td) => td.textContent)])));
+  for (const k of ["ED", "SA", "CA", "ICA", "OPT"]) {
+    check(shown[k][1] === api.results[k].battery_energy_wh.toFixed(1), `${k} battery Wh shown ${shown[k][1]} = API ${api.results[k].battery_energy_wh.toFixed(1)}`);
+    check(shown[k][2] === api.results[k].consumption_wh_per_km.toFixed(2), `${k} Wh/km shown equals the API's`);
+    check(shown[k][6] === api.savings_pct[k].vs_ED.toFixed(2), `${k} saving vs ED shown equals the API's`);
+  }
+  // exports download files
+  const [dl] = await Promise.all([page.waitForEvent("download"), page.click("#export-json")]);
+  const file = path.join(artifacts, "export.json");
+  await dl.saveAs(file);
+  check(JSON.parse(fs.readFileSync(file, "utf8")).results.OPT.battery_energy_wh === api.results.OPT.battery_energy_wh, "JSON export is the result");
+  const [dl2] = await Promise.all([page.waitForEvent("download"), page.click("#export-csv")]);
+  await dl2.saveAs(path.join(artifacts, "export.csv"));
+  check(fs.readFileSync(path.join(artifacts, "export.csv"), "utf8").startsWith("strategy,battery_energy_wh"), "CSV export");
+  const [dl3] = await Promise.all([page.waitForEvent("download"), page.click("#export-png")]);
+  await dl3.saveAs(path.join(artifacts, "losses.png"));
+  check(fs.readFileSync(path.join(artifacts, "losses.png")).subarray(1, 4).toString() === "PNG", "PNG export");
+  // a bad field shows the server's error beside it
+  await page.fill("input[data-path='/vehicle/mass_kg']", "-5");
+  await page.dispatchEvent("input[data-path='/vehicle/mass_kg']", "change");
+  await page.click("#run");
+  await page.waitForFunction(() => document.querySelector(".field-error[data-for='/vehicle/mass_kg']").textContent.length > 0);
+  const msg = await page.textContent(".field-error[data-for='/vehicle/mass_kg']");
+  check(msg.includes("/vehicle/mass_kg") && msg.includes("-5"), "the server's error beside the mass field: " + msg);
+  check(await page.isVisible("#error"), "the error box is shown");
+  await page.screenshot({ path: path.join(artifacts, "field-error.png") });
+  // the URL keeps the spec; a reload restores it
+  await page.fill("input[data-path='/vehicle/mass_kg']", "2400");
+  await page.dispatchEvent("input[data-path='/vehicle/mass_kg']", "change");
+  await page.keyboard.press("Control+Enter");
+  await page.waitForFunction(() => document.getElementById("status").textContent.startsWith("done"));
+  const url = page.url();
+  check(url.includes("#spec="), "the URL carries the spec");
+  const page2 = await context.newPage();
+  await page2.goto(url);
+  await page2.waitForSelector("#energy tr[data-strategy='OPT']", { timeout: 60000 });
+  check(await page2.inputValue("input[data-path='/vehicle/mass_kg']") === "2400", "a shared link restores the spec");
+  const mass = await page2.evaluate(() => document.querySelector("#energy tr[data-strategy='ED'] td:nth-child(2)").textContent);
+  check(Number(mass) > Number(shown.ED[1]), "a heavier car uses more energy (" + mass + " > " + shown.ED[1] + ")");
+  // the maps tab: the I-CA heatmap with tau_sw, the efficiency map with operating points, idle loss
+  await page2.click("[data-tab=maps]");
+  await page2.waitForFunction(() => ["plot-map", "plot-efficiency", "plot-idle"].every((id) => (document.getElementById(id)._fullData || []).length > 0), null, { timeout: 60000 });
+  const mapTraces = await page2.evaluate(() => document.getElementById("plot-map")._fullData.map((t) => t.type));
+  check(mapTraces.includes("heatmap") && mapTraces.includes("scatter"), "map heatmap with the switching torque");
+  const eff = await page2.evaluate(() => document.getElementById("plot-efficiency")._fullData.length);
+  check(eff === 2, "efficiency map with the cycle's operating points");
+  await page2.screenshot({ path: path.join(artifacts, "maps.png"), fullPage: true });
+  // sizing through the daemon, and a job with progress
+  await page2.click("[data-tab=sizing]");
+  await page2.click("#size");
+  await page2.waitForSelector("#size-table tr:nth-child(2)", { timeout: 60000 });
+  check((await page2.textContent("#size-table")).includes("binding"), "sizing result shown");
+  await page2.click("#sweep");
+  await page2.waitForFunction(() => document.getElementById("job-status").textContent.includes("done"), null, { timeout: 120000 });
+  check(await page2.evaluate(() => (document.getElementById("plot-pareto")._fullData || []).length === 1), "job results plotted");
+  // compare two specs
+  await page2.click("[data-tab=compare]");
+  await page2.click("#compare");
+  await page2.waitForFunction(() => (document.getElementById("plot-compare")._fullData || []).length === 2, null, { timeout: 60000 });
+  check(true, "compare two specs");
+  // a narrow window: no sideways scrolling
+  await page2.setViewportSize({ width: 400, height: 900 });
+  await page2.click("[data-tab=results]");
+  await page2.waitForTimeout(500);
+  const overflow = await page2.evaluate(() => document.documentElement.scrollWidth);
+  check(overflow <= 420, "narrow window fits (scroll width " + overflow + ")");
+  await page2.screenshot({ path: path.join(artifacts, "narrow.png"), fullPage: true });
+  check(errors.length === 0, "no page errors or outside requests: " + errors.join("; "));
+} finally {
+  await browser.close();
+  daemon.kill("SIGTERM");
+}
+console.log(`${passed} passed, ${failed} failed`);
+process.exit(failed ? 1 : 0);
