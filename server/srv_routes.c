@@ -217,7 +217,11 @@ static void sizing(srv_server *s, const char *param, const char *body, size_t le
 {
     (void)s, (void)param;
     api_error e = {0};
-    cJSON *j = api_size_run(body, len, &e);
+    /* {"sweep": {...}} in the request asks for a sweep (one worker thread: it holds this one) */
+    cJSON *probe = cJSON_ParseWithLength(body, len);
+    const bool sweep = probe && cJSON_GetObjectItemCaseSensitive(probe, "sweep");
+    cJSON_Delete(probe);
+    cJSON *j = sweep ? api_size_sweep(body, len, 1, NULL, NULL, &e) : api_size_run(body, len, &e);
     if (j)
         srv_reply_json(out, 200, j);
     else

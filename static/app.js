@@ -151,8 +151,13 @@ function drawResults(res) {
   add(6, 11, Math.max(E.kinetic_change + E.potential_change, 0));
   plot("plot-sankey", [{ type: "sankey", node: { label: labels, pad: 12 }, link }], layout(`Energy flow, ${pick} (Wh)`));
   const tr = r.traces;
-  plot("plot-speed", [{ type: "scatter", mode: "lines", name: "speed", x: tr.time_s, y: tr.speed_kmh }],
-    layout("Speed (km/h)", { xaxis: { title: { text: "time (s)" } } }));
+  const speed = [{ type: "scatter", mode: "lines", name: res.model === "forward" ? "vehicle" : "speed", x: tr.time_s, y: tr.speed_kmh }];
+  if (res.model === "forward" && state.cycleTrace) {
+    const c = state.cycleTrace;
+    speed.push({ type: "scatter", mode: "lines", name: "cycle", x: c.time_s, y: c.speed_kmh, line: { dash: "dot" } });
+  }
+  const fwd = res.model === "forward" ? `, tracking error rms ${r.speed_error_rms_kmh.toFixed(2)}, max ${r.speed_error_max_kmh.toFixed(2)} km/h` : "";
+  plot("plot-speed", speed, layout("Speed (km/h)" + fwd, { xaxis: { title: { text: "time (s)" } } }));
   plot("plot-torque", [
     { type: "scatter", mode: "lines", name: "front wheel N m", x: tr.time_s, y: tr.front_wheel_torque_nm },
     { type: "scatter", mode: "lines", name: "rear wheel N m", x: tr.time_s, y: tr.rear_wheel_torque_nm },
@@ -175,7 +180,14 @@ async function drawMaps() {
     layout(`I-CA map r*(V, τ) and switching torque (${m.body.cache || "computed"})`, { xaxis: { title: { text: "speed (km/h)" } }, yaxis: { title: { text: "side torque (N m)" } } }));
   if (l.status !== 200) return;
   const d = l.body.drivetrains[0];
-  const data = [{ type: "heatmap", x: d.speed_kmh, y: d.wheel_torque_nm, z: d.wheel_torque_nm.map((_, j) => d.efficiency.map((row) => row[j])), zmin: 0.6, zmax: 1, colorscale: "RdYlGn", colorbar: { title: { text: "η" } } }];
+  const comp = $("component").value;
+  const zOf = (i, j) => {
+    const t = d.wheel_torque_nm[j], p = Math.abs(t * d.speed_kmh[i] / 3.6 / state.normalized.vehicle.wheel_radius_m);
+    const loss = comp === "total" ? d.loss_w[i][j] : d.loss_w_by_component[comp][i][j];
+    if (loss == null || p === 0) return null;
+    return t > 0 ? p / (p + loss) : (p - loss) / p;
+  };
+  const data = [{ type: "heatmap", x: d.speed_kmh, y: d.wheel_torque_nm, z: d.wheel_torque_nm.map((_, j) => d.speed_kmh.map((_, i) => zOf(i, j))), zmin: 0.6, zmax: 1, colorscale: "RdYlGn", colorbar: { title: { text: "η" } } }];
   const h = state.result && Object.values(state.result.results)[0].drivetrains[d.axle];
   if (h && h.histogram) {
     const H = h.histogram, x = [], y = [], s = [];
@@ -183,7 +195,7 @@ async function drawMaps() {
     const max = Math.max(1, ...s);
     data.push({ type: "scatter", mode: "markers", name: "cycle time", x, y, text: s.map((v) => v.toFixed(0) + " s"), marker: { size: s.map((v) => 4 + 26 * Math.sqrt(v / max)), color: "rgba(0,0,0,0.35)" } });
   }
-  plot("plot-efficiency", data, layout(`Drivetrain efficiency, ${d.axle}, with the cycle's operating points`, { xaxis: { title: { text: "speed (km/h)" } }, yaxis: { title: { text: "wheel torque (N m)" } } }));
+  plot("plot-efficiency", data, layout(`Efficiency (${comp === "total" ? "drivetrain" : comp}), ${d.axle}, with the cycle's operating points`, { xaxis: { title: { text: "speed (km/h)" } }, yaxis: { title: { text: "wheel torque (N m)" } } }));
   plot("plot-idle", l.body.drivetrains.map((x) => ({ type: "scatter", mode: "lines", name: x.axles.join("+"), x: x.speed_kmh, y: x.idle_loss_w })),
     layout("Idle loss of a drivetrain (W)", { xaxis: { title: { text: "speed (km/h)" } } }));
 }
@@ -197,6 +209,11 @@ async function run() {
   showError(null);
   state.result = r.body;
   state.normalized = r.body.spec;
+  state.cycleTrace = null;
+  if (r.body.model === "forward" && typeof r.body.spec.cycle === "string") {
+    const c = await api(`/api/v1/cycles/${r.body.spec.cycle}`);
+    if (c.status === 200) state.cycleTrace = c.body;
+  }
   fillForm(r.body.spec);
   drawResults(r.body);
   setStatus(`done: ${r.body.cycle.name}, ${r.body.cycle.distance_km.toFixed(2)} km`);
@@ -242,12 +259,33 @@ async function sweepJob() {
     $("job-status").textContent = `job ${r.body.id}: ${j.body.status} ${j.body.done}/${j.body.total}`;
     if (j.body.status === "done") {
       const pts = j.body.results.map((x, i) => ({ name: ["PMSM", "IM", "SRM"][i], x: x.results ? x.results.ED.battery_energy_wh : null, y: x.results ? x.results.OPT.battery_energy_wh : null }));
-      plot("plot-pareto", [{ type: "scatter", mode: "markers+text", text: pts.map((p) => p.name), textposition: "top center", x: pts.map((p) => p.x), y: pts.map((p) => p.y), marker: { size: 12 } }],
+      plot("plot-jobs", [{ type: "scatter", mode: "markers+text", text: pts.map((p) => p.name), textposition: "top center", x: pts.map((p) => p.x), y: pts.map((p) => p.y), marker: { size: 12 } }],
         layout("Technologies: ED against OPT battery energy (Wh)", { xaxis: { title: { text: "ED (Wh)" } }, yaxis: { title: { text: "OPT (Wh)" } } }));
       return;
     }
     await new Promise((ok) => setTimeout(ok, 300));
   }
+}
+
+async function paretoSweep() {
+  $("size-error").textContent = "";
+  $("job-status").textContent = "sweeping…";
+  const req = { accel_0_100_s: +$("req-accel").value, range_km: +$("req-range").value };
+  const r = await api("/api/v1/sizing", { base: state.spec, requirements: req,
+    sweep: { ratios: [8, 9.5, 11], technologies: ["pmsm", "im", "srm"], cycles: [$("cycle").value] } });
+  $("job-status").textContent = "";
+  if (r.status !== 200) { $("size-error").textContent = r.body.error.message; return; }
+  const pts = r.body.points.filter((p) => p.feasible);
+  const cyc = r.body.cycles[0];
+  const front = new Set(r.body.pareto);
+  const trace = (sel, name, color) => {
+    const ps = r.body.points.map((p, i) => [p, i]).filter(([p, i]) => p.feasible && sel(i));
+    return { type: "scatter", mode: "markers", name, x: ps.map(([p]) => p.installed_power_w / 1e3),
+      y: ps.map(([p]) => p.cycles[cyc].battery_energy_wh.OPT), text: ps.map(([p]) => `${p.technology}, ratio ${p.ratio}`),
+      marker: { size: 11, color } };
+  };
+  plot("plot-pareto", [trace((i) => !front.has(i), "sized designs", "#90a4ae"), trace((i) => front.has(i), "Pareto front", "#d84315")],
+    layout(`Energy (OPT, ${cyc}) against installed power, ${pts.length} designs`, { xaxis: { title: { text: "installed power (kW)" } }, yaxis: { title: { text: "battery energy (Wh)" } } }));
 }
 
 async function compare() {
@@ -307,6 +345,8 @@ async function init() {
   $("share").addEventListener("click", () => navigator.clipboard && navigator.clipboard.writeText(location.href));
   $("size").addEventListener("click", sizeVehicle);
   $("sweep").addEventListener("click", sweepJob);
+  $("pareto").addEventListener("click", paretoSweep);
+  $("component").addEventListener("change", drawMaps);
   $("compare").addEventListener("click", compare);
   document.querySelectorAll("[role=tab]").forEach((b) => b.addEventListener("click", () => selectTab(b.dataset.tab)));
   document.addEventListener("keydown", (e) => { if (e.key === "Enter" && (e.ctrlKey || e.metaKey)) run(); });

@@ -74,6 +74,14 @@ try {
   check(msg.includes("/vehicle/mass_kg") && msg.includes("-5"), "the server's error beside the mass field: " + msg);
   check(await page.isVisible("#error"), "the error box is shown");
   await page.screenshot({ path: path.join(artifacts, "field-error.png") });
+  // the forward model: the cycle drawn against the vehicle, with the tracking error
+  await page.check("#forward");
+  await page.fill("input[data-path='/vehicle/mass_kg']", "2250");
+  await page.dispatchEvent("input[data-path='/vehicle/mass_kg']", "change");
+  await page.click("#run");
+  await page.waitForFunction(() => (document.getElementById("plot-speed")._fullData || []).length === 2, null, { timeout: 60000 });
+  check((await page.evaluate(() => document.getElementById("plot-speed").layout.title.text)).includes("tracking error"), "forward model shows its tracking error");
+  await page.uncheck("#forward");
   // the URL keeps the spec; a reload restores it
   await page.fill("input[data-path='/vehicle/mass_kg']", "2400");
   await page.dispatchEvent("input[data-path='/vehicle/mass_kg']", "change");
@@ -94,6 +102,9 @@ try {
   check(mapTraces.includes("heatmap") && mapTraces.includes("scatter"), "map heatmap with the switching torque");
   const eff = await page2.evaluate(() => document.getElementById("plot-efficiency")._fullData.length);
   check(eff === 2, "efficiency map with the cycle's operating points");
+  await page2.selectOption("#component", "motor");
+  await page2.waitForFunction(() => document.getElementById("plot-efficiency").layout.title.text.startsWith("Efficiency (motor)"));
+  check(true, "per-component efficiency map");
   await page2.screenshot({ path: path.join(artifacts, "maps.png"), fullPage: true });
   // sizing through the daemon, and a job with progress
   await page2.click("[data-tab=sizing]");
@@ -102,7 +113,12 @@ try {
   check((await page2.textContent("#size-table")).includes("binding"), "sizing result shown");
   await page2.click("#sweep");
   await page2.waitForFunction(() => document.getElementById("job-status").textContent.includes("done"), null, { timeout: 120000 });
-  check(await page2.evaluate(() => (document.getElementById("plot-pareto")._fullData || []).length === 1), "job results plotted");
+  check(await page2.evaluate(() => (document.getElementById("plot-jobs")._fullData || []).length === 1), "job results plotted");
+  await page2.click("#pareto");
+  await page2.waitForFunction(() => (document.getElementById("plot-pareto")._fullData || []).length === 2, null, { timeout: 120000 });
+  const front = await page2.evaluate(() => document.getElementById("plot-pareto")._fullData[1].x.length);
+  check(front >= 1, "the sweep's Pareto front is drawn (" + front + " points)");
+  await page2.screenshot({ path: path.join(artifacts, "sizing.png"), fullPage: true });
   // compare two specs
   await page2.click("[data-tab=compare]");
   await page2.click("#compare");
