@@ -84,6 +84,8 @@ struct srv_server {
     pthread_t jobs_thread;
     bool jobs_running;
     char db_note[256];         /* why the database is not in use, if it is not */
+    const char *token;         /* bearer token the POST routes require, or NULL */
+    const char *cors_origin;   /* Access-Control-Allow-Origin, or NULL: no CORS */
 };
 
 const srv_route *srv_routes(size_t *n);
@@ -98,6 +100,6 @@ void srv_jobs_post(srv_server *s, const char *param, const char *body, size_t le
 void srv_jobs_get(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out);
 
 /* Serve the daemon until SIGTERM or SIGINT; returns the exit code. */
-int srv_http_serve(srv_server *s, const char *bind_addr, int port, size_t workers);
+int srv_http_serve(srv_server *s, const char *bind_addr, int port, size_t workers, bool allow_remote);
 
 #endif

@@ -75,6 +75,12 @@ static enum MHD_Result send_reply(request *r)
                                 "default-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:");
     if (rep->status == 503)
         MHD_add_response_header(resp, "Retry-After", "1");
+    if (rep->status == 401)
+        MHD_add_response_header(resp, "WWW-Authenticate", "Bearer");
+    if (r->srv->cors_origin) {
+        MHD_add_response_header(resp, "Access-Control-Allow-Origin", r->srv->cors_origin);
+        MHD_add_response_header(resp, "Vary", "Origin");
+    }
     if (rep->status == 413)
         MHD_add_response_header(resp, "Connection", "close");
     const enum MHD_Result rc = MHD_queue_response(r->conn, (unsigned)rep->status, resp);
@@ -170,6 +176,38 @@ static void run_in_pool(void *arg)
     MHD_resume_connection(r->conn);
 }
 
+/* Constant-time comparison of the bearer token. */
+static bool token_ok(const srv_server *s, struct MHD_Connection *conn)
+{
+    const char *h = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_AUTHORIZATION);
+    if (!h || strncmp(h, "Bearer ", 7))
+        return false;
+    const char *given = h + 7;
+    const size_t n = strlen(s->token);
+    unsigned diff = (unsigned)(strlen(given) ^ n);
+    for (size_t i = 0; i < n; i++)
+        diff |= (unsigned)(given[i % (strlen(given) ? strlen(given) : 1)] ^ s->token[i]);
+    return diff == 0;
+}
+
+/* A CORS preflight: allowed only when an origin is configured. */
+static enum MHD_Result preflight(request *r)
+{
+    struct MHD_Response *resp = MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
+    if (!resp)
+        return MHD_NO;
+    MHD_add_response_header(resp, "Access-Control-Allow-Origin", r->srv->cors_origin);
+    MHD_add_response_header(resp, "Access-Control-Allow-Methods", "GET, POST, OPTIONS");
+    MHD_add_response_header(resp, "Access-Control-Allow-Headers", "Content-Type, Authorization");
+    MHD_add_response_header(resp, "Access-Control-Max-Age", "600");
+    MHD_add_response_header(resp, "Vary", "Origin");
+    const enum MHD_Result rc = MHD_queue_response(r->conn, 204, resp);
+    MHD_destroy_response(resp);
+    r->queued = true;
+    r->reply.status = 204;
+    return rc;
+}
+
 static enum MHD_Result start_request(srv_server *s, struct MHD_Connection *conn, const char *url,
                                      const char *method, void **con_cls)
 {
@@ -186,6 +224,8 @@ static enum MHD_Result start_request(srv_server *s, struct MHD_Connection *conn,
     snprintf(r->method, sizeof r->method, "%s", method);
     snprintf(r->path, sizeof r->path, "%s", url);
     bool known = false;
+    if (!strcmp(method, "OPTIONS") && s->cors_origin)
+        return preflight(r);
     r->route = find_route(method, r->path, &r->route_index, &known);
     if (r->route && r->route->prefix)
         r->param = r->path + strlen(r->route->path);
@@ -193,6 +233,8 @@ static enum MHD_Result start_request(srv_server *s, struct MHD_Connection *conn,
         return send_error(r, 405, "method_not_allowed", "method %s is not allowed here", method);
     if (!r->route && (!strncmp(r->path, "/api/", 5) || strcmp(method, "GET")))
         return send_error(r, 404, "not_found", "no such route: %.200s", r->path);
+    if (r->route && s->token && !strcmp(method, "POST") && !token_ok(s, conn))
+        return send_error(r, 401, "unauthorized", "this route needs %s", "Authorization: Bearer <token>");
     const char *cl = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_LENGTH);
     if (cl && strtoull(cl, NULL, 10) > SRV_BODY_MAX)
         return send_error(r, 413, "too_large", "the body is larger than %s", "1 MiB");
@@ -290,15 +332,21 @@ static int parse_bind(const char *addr, int port, struct sockaddr_in *sa)
     return inet_pton(AF_INET, addr, &sa->sin_addr) == 1 ? 0 : -1;
 }
 
-int srv_http_serve(srv_server *s, const char *bind_addr, int port, size_t workers)
+int srv_http_serve(srv_server *s, const char *bind_addr, int port, size_t workers, bool allow_remote)
 {
     struct sockaddr_in sa;
     if (parse_bind(bind_addr, port, &sa)) {
         fprintf(stderr, "evtorqued: --bind %s is not an IPv4 address\n", bind_addr);
         return 2;
     }
-    if (ntohl(sa.sin_addr.s_addr) >> 24 != 127)
-        fprintf(stderr, "evtorqued: warning: listening on %s, beyond this machine\n", bind_addr);
+    if (ntohl(sa.sin_addr.s_addr) >> 24 != 127) {
+        if (!allow_remote) {
+            fprintf(stderr, "evtorqued: --bind %s is beyond this machine; add --allow-remote to mean it\n", bind_addr);
+            return 2;
+        }
+        fprintf(stderr, "evtorqued: warning: listening on %s, beyond this machine%s\n", bind_addr,
+                s->token ? "" : ", without a --token-file");
+    }
     sigset_t set;
     sigemptyset(&set);
     sigaddset(&set, SIGTERM);

@@ -16,11 +16,13 @@
 static int usage(FILE *f, int rc)
 {
     fprintf(f, "usage: evtorqued [--bind 127.0.0.1] [--port 8080] [--db var/evtorque.db] [--workers N]\n"
-               "                 [--static static]\n\n"
+               "                 [--static static] [--token-file FILE] [--cors-origin ORIGIN] [--allow-remote]\n\n"
                "The evtorque HTTP service: POST /api/v1/simulate, /maps, /losses, /performance,\n"
                "/jobs; GET /api/v1/health, /presets, /cycles, /schema/spec, /openapi.json,\n"
                "/metrics; the dashboard from the static directory. --db \"\" keeps the cache in\n"
-               "memory. SIGTERM or SIGINT drains in-flight work and exits.\n");
+               "memory. --token-file makes the POST routes require \"Authorization: Bearer TOKEN\".\n"
+               "--cors-origin answers CORS for that origin (off by default). Binding beyond the\n"
+               "loopback needs --allow-remote. SIGTERM or SIGINT drains in-flight work and exits.\n");
     return rc;
 }
 
@@ -28,6 +30,8 @@ int main(int argc, char **argv)
 {
     const char *bind_addr = "127.0.0.1", *db = "var/evtorque.db", *static_dir = "static";
     long port = 8080, workers = sysconf(_SC_NPROCESSORS_ONLN);
+    const char *token_file = NULL, *cors = NULL;
+    bool allow_remote = false;
     for (int i = 1; i < argc; i++) {
         const bool has = i + 1 < argc;
         if (!strcmp(argv[i], "--version")) {
@@ -45,6 +49,12 @@ int main(int argc, char **argv)
             workers = strtol(argv[++i], NULL, 10);
         } else if (!strcmp(argv[i], "--static") && has) {
             static_dir = argv[++i];
+        } else if (!strcmp(argv[i], "--token-file") && has) {
+            token_file = argv[++i];
+        } else if (!strcmp(argv[i], "--cors-origin") && has) {
+            cors = argv[++i];
+        } else if (!strcmp(argv[i], "--allow-remote")) {
+            allow_remote = true;
         } else {
             fprintf(stderr, "evtorqued: unknown argument %s\n", argv[i]);
             return usage(stderr, 2);
@@ -56,6 +66,24 @@ int main(int argc, char **argv)
     }
     static srv_server s;
     pthread_mutex_init(&s.metrics.lock, NULL);
+    static char token[256];
+    if (token_file) {
+        FILE *f = fopen(token_file, "r");
+        if (!f || !fgets(token, sizeof token, f)) {
+            fprintf(stderr, "evtorqued: cannot read a token from %s\n", token_file);
+            if (f)
+                fclose(f);
+            return 2;
+        }
+        fclose(f);
+        token[strcspn(token, " \t\r\n")] = '\0';
+        if (strlen(token) < 16) {
+            fprintf(stderr, "evtorqued: the token in %s is shorter than 16 characters\n", token_file);
+            return 2;
+        }
+        s.token = token;
+    }
+    s.cors_origin = cors;
     char real[PATH_MAX];
     s.static_dir = static_dir[0] && realpath(static_dir, real) ? strdup(real) : NULL;
     if (db[0] && !strncmp(db, "var/", 4))
@@ -65,7 +93,7 @@ int main(int argc, char **argv)
         return 1;
     if (db[0] && !srv_cache_persistent(s.cache))
         fprintf(stderr, "evtorqued: warning: caching in memory only (%s)\n", s.db_note);
-    const int rc = srv_http_serve(&s, bind_addr, (int)port, (size_t)workers);
+    const int rc = srv_http_serve(&s, bind_addr, (int)port, (size_t)workers, allow_remote);
     srv_cache_close(s.cache);
     free((void *)s.static_dir);
     return rc;

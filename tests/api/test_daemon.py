@@ -281,6 +281,42 @@ check(hh["cache"]["persistent"] is False and "note" in hh["cache"], "--db '' say
 p2.send_signal(signal.SIGTERM)
 check(p2.wait(timeout=20) == 0, "second daemon exits 0")
 
+# a bearer token for the POST routes; CORS only when configured; remote binding needs a flag
+tok = os.path.join(tmp, "token")
+with open(tok, "w") as f:
+    f.write("s3cret-token-0123456789\n")
+port3 = free_port()
+p3 = subprocess.Popen([EVD, "--port", str(port3), "--db", "", "--token-file", tok, "--cors-origin", "http://localhost:3000"],
+                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+time.sleep(0.5)
+def raw(port, method, path, body=None, headers=None):
+    c = http.client.HTTPConnection("127.0.0.1", port, timeout=30)
+    c.request(method, path, body=body, headers=headers or {})
+    r = c.getresponse()
+    out = (r.status, dict(r.getheaders()), r.read())
+    c.close()
+    return out
+st, hd, body = raw(port3, "POST", "/api/v1/performance", b'{"preset": "quad-suv"}', {"Content-Type": "application/json"})
+check(st == 401 and json.loads(body)["error"]["code"] == "unauthorized", "POST without the token: 401")
+st, hd, body = raw(port3, "POST", "/api/v1/performance", b'{"preset": "quad-suv"}',
+                   {"Content-Type": "application/json", "Authorization": "Bearer wrong-token-0123456789"})
+check(st == 401, "POST with a wrong token: 401")
+st, hd, body = raw(port3, "POST", "/api/v1/performance", b'{"preset": "quad-suv"}',
+                   {"Content-Type": "application/json", "Authorization": "Bearer s3cret-token-0123456789"})
+check(st == 200 and hd.get("Access-Control-Allow-Origin") == "http://localhost:3000", "POST with the token: 200, CORS header")
+st, hd, body = raw(port3, "GET", "/api/v1/health")
+check(st == 200, "GET routes need no token")
+st, hd, body = raw(port3, "OPTIONS", "/api/v1/simulate")
+check(st == 204 and "POST" in hd.get("Access-Control-Allow-Methods", ""), "CORS preflight when configured")
+p3.send_signal(signal.SIGTERM)
+p3.wait(timeout=20)
+st, hd, body = raw(d.port, "GET", "/api/v1/health")
+check("Access-Control-Allow-Origin" not in hd and "Server" not in hd, "no CORS and no Server header by default")
+st, hd, body = raw(d.port, "OPTIONS", "/api/v1/simulate")
+check(st == 405, "no preflight without a configured origin")
+rr = subprocess.run([EVD, "--bind", "0.0.0.0", "--port", str(free_port()), "--db", ""], capture_output=True, text=True, timeout=10)
+check(rr.returncode == 2 and "--allow-remote" in rr.stderr, "binding beyond loopback needs --allow-remote")
+
 # a job: 202 and an id, progress, results
 specs = [{"preset": "quad-suv", "cycle": "sc03", "strategies": ["ED", "SA"]},
          {"preset": "quad-suv", "vehicle": {"mass_kg": -3}},
