@@ -16,6 +16,8 @@
 #include "version.h"
 
 #define WH(j) ((j) / 3600.0)
+#define API_SIM_STEPS_MAX 2000000 /* steps in one simulation (forward model at 0.01 s: 5.5 h) */
+#define API_SIM_TRACE_MAX 200000  /* steps whose traces a result may carry */
 
 typedef struct sim_setup {
     api_alloc alloc;           /* owned when built here */
@@ -221,6 +223,13 @@ static int run_one(const api_spec *s, const sim_setup *st, api_strategy k, cJSON
                             .forward = s->options.model == 1,
                             .dt_s = s->options.dt_s < 1.0 ? s->options.dt_s : 0.01};
     const size_t n = sim_step_count(&cfg, &st->cycle) + 1;
+    if (n > API_SIM_STEPS_MAX)
+        return api_fail(err, 422, "too_many_steps", "/options/dt_s",
+                        "/options/dt_s: %zu steps; at most %d per simulation", n, API_SIM_STEPS_MAX);
+    if (s->options.traces && n > API_SIM_TRACE_MAX)
+        return api_fail(err, 422, "too_many_steps", "/options/traces",
+                        "/options/traces: %zu steps of traces; at most %d (turn traces off or use a "
+                        "coarser dt_s)", n, API_SIM_TRACE_MAX);
     sim_trace t = {0};
     double *buf = NULL;
     if (s->options.traces) {
