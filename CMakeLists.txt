@@ -52,7 +52,7 @@ add_custom_command(
   DEPENDS gen_cycles ${cycle_csvs}
   COMMENT "Generating the built-in cycle tables" VERBATIM)
 
-add_library(evcore STATIC core/ev.c core/veh.c core/veh_perf.c core/cyc.c core/gbx.c core/inv.c
+add_library(evcore STATIC core/ev.c core/ev_num.c core/veh.c core/veh_perf.c core/cyc.c core/gbx.c core/inv.c
   core/bat.c core/mot.c core/dt.c core/alloc.c core/sim.c
   ${CMAKE_CURRENT_BINARY_DIR}/cyc_data.c)
 target_include_directories(evcore PUBLIC core)
@@ -80,7 +80,7 @@ target_link_libraries(evtorqued PRIVATE evsrv ev_flags)
 
 # Tests: one executable per core module, the JSON layer, and the CLI contract.
 enable_testing()
-foreach(m veh perf cyc gbx inv bat mot dt alloc sim)
+foreach(m num veh perf cyc gbx inv bat mot dt alloc sim)
   add_executable(test_${m} tests/core/test_${m}.c)
   target_include_directories(test_${m} PRIVATE tests)
   target_link_libraries(test_${m} PRIVATE evcore ev_flags)

@@ -5,13 +5,14 @@
  */
 #include "alloc.h"
 
+#include "ev_num.h"
+
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
 #define SCAN_N       16   /* interior scan points of every minimisation in r */
-#define GOLDEN       0.6180339887498949
 #define R_TOL        1e-5 /* in r: the loss is flat at its minimum, so its error is ~1e-10 */
 #define TAU_SW_SCAN  64
 
@@ -126,26 +127,9 @@ static double loss_at(const r_ctx *c, double r)
     return alloc_side_loss(c->v, c->speed, c->tau, r, &l, NULL) == EV_OK ? l : HUGE_VAL;
 }
 
-static double golden(const r_ctx *c, double a, double b)
+static double loss_fn(const void *c, double r)
 {
-    double x1 = b - GOLDEN * (b - a), x2 = a + GOLDEN * (b - a);
-    double f1 = loss_at(c, x1), f2 = loss_at(c, x2);
-    while (b - a > R_TOL) {
-        if (f1 < f2) {
-            b = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = b - GOLDEN * (b - a);
-            f1 = loss_at(c, x1);
-        } else {
-            a = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = a + GOLDEN * (b - a);
-            f2 = loss_at(c, x2);
-        }
-    }
-    return 0.5 * (a + b);
+    return loss_at(c, r);
 }
 
 static void consider(const r_ctx *c, double r, double *best_r, double *best_l)
@@ -176,7 +160,7 @@ static double minimise(const r_ctx *c, double lo, double hi, double *loss_out)
     }
     const double a = lo + (hi - lo) * (best_k > 0 ? best_k - 1 : 0) / SCAN_N;
     const double b = lo + (hi - lo) * (best_k < SCAN_N ? best_k + 1 : SCAN_N) / SCAN_N;
-    consider(c, golden(c, a, b), &best_r, &best_l);
+    consider(c, ev_golden_min(loss_fn, c, a, b, R_TOL), &best_r, &best_l);
     if (0.5 >= lo && 0.5 <= hi)
         consider(c, 0.5, &best_r, &best_l);
     *loss_out = best_l;

@@ -5,13 +5,14 @@
  */
 #include "mot.h"
 
+#include "ev_num.h"
+
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #define PHYS_N_SPEED  121 /* tabulation grid of a physical model: speeds 0..w_max */
 #define PHYS_N_HALF   60  /* torque points on each side of zero */
-#define GOLDEN        0.6180339887498949
 #define M_MAX_SVPWM   1.1547005383792515 /* 2 / sqrt(3): peak phase voltage V_dc / sqrt(3) */
 #define VOLTAGE_USE   0.95 /* share of V_dc / sqrt(3) the current control may use */
 #define EST_PF        0.85 /* power factor assumed for table and polynomial motors */
@@ -58,47 +59,6 @@ double mot_torque_min_nm(const mot_model *m, double speed_rad_s)
 }
 
 /* ---------- small numerics ---------- */
-
-typedef double (*scalar_fn)(const void *ctx, double x);
-
-/* Minimum of a unimodal f on [a, b] by golden-section search to an interval of tol. */
-static double golden_min(scalar_fn f, const void *ctx, double a, double b, double tol)
-{
-    double c = b - GOLDEN * (b - a), d = a + GOLDEN * (b - a);
-    double fc = f(ctx, c), fd = f(ctx, d);
-    for (int it = 0; it < 200 && fabs(b - a) > tol; it++) {
-        if (fc < fd) {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - GOLDEN * (b - a);
-            fc = f(ctx, c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + GOLDEN * (b - a);
-            fd = f(ctx, d);
-        }
-    }
-    return 0.5 * (a + b);
-}
-
-/* Root of f on [a, b] where f(a), f(b) have opposite signs, by bisection to tol. */
-static double bisect(scalar_fn f, const void *ctx, double a, double b, double tol)
-{
-    double fa = f(ctx, a);
-    for (int it = 0; it < 200 && fabs(b - a) > tol; it++) {
-        const double m = 0.5 * (a + b), fm = f(ctx, m);
-        if ((fm < 0.0) == (fa < 0.0)) {
-            a = m;
-            fa = fm;
-        } else {
-            b = m;
-        }
-    }
-    return 0.5 * (a + b);
-}
 
 static double mech_loss_w(const mot_physical *ph, double w)
 {
@@ -156,16 +116,16 @@ static double pmsm_id(const pmsm_ctx *c, bool *feasible)
 {
     const double i_lim = 1.5 * c->ph->i_max_a;
     const double tol = 1e-9 * c->ph->i_max_a;
-    const double i_mtpa = golden_min(pmsm_current_sq, c, -i_lim, 0.0, tol);
+    const double i_mtpa = ev_golden_min(pmsm_current_sq, c, -i_lim, 0.0, tol);
     *feasible = true;
     if (pmsm_voltage_excess(c, i_mtpa) <= 0.0)
         return i_mtpa;
-    const double i_mtpv = golden_min(pmsm_voltage_sq, c, -2.0 * i_lim, i_mtpa, tol);
+    const double i_mtpv = ev_golden_min(pmsm_voltage_sq, c, -2.0 * i_lim, i_mtpa, tol);
     if (pmsm_voltage_excess(c, i_mtpv) > 0.0) {
         *feasible = false;
         return i_mtpv;
     }
-    return bisect(pmsm_voltage_excess, c, i_mtpv, i_mtpa, tol);
+    return ev_bisect(pmsm_voltage_excess, c, i_mtpv, i_mtpa, tol);
 }
 
 static void dq_point(const mot_physical *ph, double i_d, double i_q, double v_d, double v_q,
@@ -227,7 +187,7 @@ static void pmsm_idle(const mot_model *m, double w, mot_point *out)
         return;
     }
     /* The root between the characteristic current -psi_m / L_d (voltage minimum) and 0. */
-    const double i_d = bisect(pmsm_idle_excess, &c, -ph->psi_m_wb / ph->l_d_h, 0.0,
+    const double i_d = ev_bisect(pmsm_idle_excess, &c, -ph->psi_m_wb / ph->l_d_h, 0.0,
                               1e-9 * ph->i_max_a);
     out->copper_w = 1.5 * ph->r_s_ohm * i_d * i_d;
     out->iron_w = iron_loss_w(ph, c.w_e, ph->psi_m_wb + ph->l_d_h * i_d);
@@ -285,7 +245,7 @@ static void im_solve(const mot_model *m, double w, double torque_nm, mot_point *
      * is the slip frequency at standstill) is supplied electrically. */
     c.t_em = torque_nm + (w > 0.0 ? p_mech / w : 0.0);
     const double lo = log(0.01 * ph->i_d_rated_a), hi = log(ph->i_d_rated_a);
-    const double x = fabs(c.t_em) > 0.0 ? golden_min(im_objective, &c, lo, hi, 1e-9) : lo;
+    const double x = fabs(c.t_em) > 0.0 ? ev_golden_min(im_objective, &c, lo, hi, 1e-9) : lo;
     im_state_at(&c, exp(x), &s);
     out->copper_w = s.copper + s.rotor;
     out->iron_w = s.iron;
