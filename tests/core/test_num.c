@@ -18,7 +18,8 @@ static double cubic(const void *ctx, double x)
 
 int main(void)
 {
-    CHECK_NEAR_ABS(ev_golden_min(parabola, NULL, 0.0, 5.0, 1e-10), 2.0, 1e-9);
+    /* a minimum is only located to about sqrt(machine epsilon) relative: f is flat there */
+    CHECK_NEAR_ABS(ev_golden_min(parabola, NULL, 0.0, 5.0, 1e-10), 2.0, 3e-8);
     CHECK_NEAR_ABS(ev_golden_min(parabola, NULL, 3.0, 5.0, 1e-10), 3.0, 1e-9); /* at the edge */
     const double two = 2.0;
     CHECK_NEAR_REL(ev_bisect(cubic, &two, 0.0, 3.0, 1e-14), cbrt(2.0), 1e-13);
