@@ -112,5 +112,20 @@ add_test(NAME browser.dashboard COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURC
   $<TARGET_FILE:evtorqued> ${CMAKE_CURRENT_SOURCE_DIR})
 set_tests_properties(browser.dashboard PROPERTIES TIMEOUT 600 RUN_SERIAL ON)
 
+# Fuzz targets: replayed over their corpora in every test build; fuzzed by `make fuzz`
+# (clang, -DEVTORQUE_FUZZ=ON: libFuzzer with ASan and UBSan).
+option(EVTORQUE_FUZZ "build the libFuzzer targets (clang)" OFF)
+foreach(f spec cycle_csv)
+  if(EVTORQUE_FUZZ)
+    add_executable(fuzz_${f} tests/fuzz/fuzz_${f}.c)
+    target_compile_options(fuzz_${f} PRIVATE -fsanitize=fuzzer)
+    target_link_options(fuzz_${f} PRIVATE -fsanitize=fuzzer)
+    target_link_libraries(fuzz_${f} PRIVATE evapi ev_flags)
+  endif()
+  add_executable(replay_${f} tests/fuzz/replay.c tests/fuzz/fuzz_${f}.c)
+  target_link_libraries(replay_${f} PRIVATE evapi ev_flags)
+  add_test(NAME fuzz.replay_${f} COMMAND replay_${f} ${CMAKE_CURRENT_SOURCE_DIR}/tests/fuzz/corpus/${f})
+endforeach()
+
 add_executable(bench_core tests/bench/bench_core.c)
 target_link_libraries(bench_core PRIVATE evapi ev_flags)

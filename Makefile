@@ -7,7 +7,7 @@ SAN_BUILD  ?= build-san
 JOBS       ?= $(shell nproc 2>/dev/null || echo 2)
 CMAKE_ARGS ?=
 
-.PHONY: all deps build test test-plain test-sanitize bench run schema clean dashboard
+.PHONY: all deps build test test-plain test-sanitize bench run schema clean dashboard fuzz
 
 all: build
 
@@ -53,6 +53,20 @@ run: build
 schema: build
 	$(BUILD)/evtorque schema | python3 -m json.tool > schema/spec.json
 	python3 tools/schema_doc.py schema/spec.json > docs/spec-reference.md
+
+# libFuzzer on each target for FUZZ_SECONDS (new inputs go to a scratch corpus; copy any crash
+# into tests/fuzz/corpus/NAME/ to keep it as a regression test).
+FUZZ_BUILD   ?= build-fuzz
+FUZZ_SECONDS ?= 60
+fuzz: deps
+	CC=clang cmake -S . -B $(FUZZ_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DEVTORQUE_WERROR=OFF \
+	    -DEVTORQUE_FUZZ=ON -DEVTORQUE_SANITIZE=address,undefined
+	cmake --build $(FUZZ_BUILD) -j$(JOBS) --target fuzz_spec fuzz_cycle_csv
+	for f in spec cycle_csv; do \
+	    mkdir -p $(FUZZ_BUILD)/corpus-$$f && \
+	    $(FUZZ_BUILD)/fuzz_$$f -max_total_time=$(FUZZ_SECONDS) -max_len=65536 -timeout=10 -rss_limit_mb=2048 \
+	        -artifact_prefix=$(FUZZ_BUILD)/crash-$$f- $(FUZZ_BUILD)/corpus-$$f tests/fuzz/corpus/$$f || exit 1; \
+	done
 
 clean:
 	rm -rf $(BUILD) $(SAN_BUILD) static/vendor
