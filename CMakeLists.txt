@@ -115,6 +115,9 @@ set_tests_properties(browser.dashboard PROPERTIES TIMEOUT 600 RUN_SERIAL ON)
 # Fuzz targets: replayed over their corpora in every test build; fuzzed by `make fuzz`
 # (clang, -DEVTORQUE_FUZZ=ON: libFuzzer with ASan and UBSan).
 option(EVTORQUE_FUZZ "build the libFuzzer targets (clang)" OFF)
+if(EVTORQUE_FUZZ) # coverage feedback from every library, not only the target file
+  target_compile_options(ev_flags INTERFACE -fsanitize=fuzzer-no-link)
+endif()
 foreach(f spec cycle_csv)
   if(EVTORQUE_FUZZ)
     add_executable(fuzz_${f} tests/fuzz/fuzz_${f}.c)

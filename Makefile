@@ -48,11 +48,10 @@ bench: build
 run: build
 	$(BUILD)/evtorqued --bind 127.0.0.1 --port 8080
 
-# Regenerate schema/spec.json and docs/spec-reference.md from the decoder's field tables
-# (a test checks both are current).
+# Regenerate schema/*.json (the spec's from the decoder's tables, the results' inferred from
+# fresh outputs) and docs/spec-reference.md; tests check they are current.
 schema: build
-	$(BUILD)/evtorque schema | python3 -m json.tool > schema/spec.json
-	python3 tools/schema_doc.py schema/spec.json > docs/spec-reference.md
+	sh tools/schemas.sh $(BUILD)/evtorque
 
 # libFuzzer on each target for FUZZ_SECONDS (new inputs go to a scratch corpus; copy any crash
 # into tests/fuzz/corpus/NAME/ to keep it as a regression test).

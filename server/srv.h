@@ -75,6 +75,7 @@ typedef struct srv_metrics {
 
 struct srv_server {
     const char *static_dir;  /* realpath of the static directory, or NULL */
+    const char *schema_dir;  /* directory of schema/NAME.json, or NULL */
     srv_cache *cache;
     srv_pool pool;
     srv_metrics metrics;

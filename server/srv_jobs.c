@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "api_sim.h"
+#include "api_size.h"
 #include "srv.h"
 
 static void fail(srv_reply *out, int status, const char *code, const char *msg)
@@ -29,10 +30,14 @@ void srv_jobs_post(srv_server *s, const char *param, const char *body, size_t le
         return;
     }
     const cJSON *specs = cJSON_GetObjectItemCaseSensitive(doc, "specs");
-    const int n = cJSON_GetArraySize(specs);
-    if (!cJSON_IsObject(doc) || !cJSON_IsArray(specs) || n < 1 || n > SRV_SPECS_MAX) {
+    const cJSON *sweep = cJSON_GetObjectItemCaseSensitive(doc, "sweep");
+    const int n = sweep ? 1 : cJSON_GetArraySize(specs);
+    if (!cJSON_IsObject(doc) || (sweep ? !cJSON_IsObject(sweep) || specs
+                                       : !cJSON_IsArray(specs) || n < 1 || n > SRV_SPECS_MAX)) {
         cJSON_Delete(doc);
-        api_fail(&e, 422, "invalid_job", "/specs", "/specs: expected an array of 1 to %d specs",
+        api_fail(&e, 422, "invalid_job", sweep ? "/sweep" : "/specs",
+                 sweep ? "/sweep: expected a sizing request with a \"sweep\" (and no specs)"
+                       : "/specs: expected an array of 1 to %d specs, or {\"sweep\": REQUEST}",
                  SRV_SPECS_MAX);
         srv_reply_error(out, &e);
         return;
@@ -43,7 +48,8 @@ void srv_jobs_post(srv_server *s, const char *param, const char *body, size_t le
         fail(out, 503, "no_database", "jobs need the database, which is not available");
         return;
     }
-    char *text = cJSON_PrintUnformatted(specs);
+    /* Stored as {"specs": [...]} or {"sweep": {...}}: the runner tells them apart. */
+    char *text = cJSON_PrintUnformatted(doc);
     cJSON_Delete(doc);
     long long id = -1;
     srv_cache_db_lock(s->cache);
@@ -176,10 +182,20 @@ static void *runner(void *arg)
             pthread_mutex_unlock(&s->jobs_lock);
             continue;
         }
-        cJSON *specs = cJSON_Parse(req), *results = cJSON_CreateArray();
+        cJSON *job = cJSON_Parse(req), *results = cJSON_CreateArray();
         free(req);
+        const cJSON *specs = cJSON_GetObjectItemCaseSensitive(job, "specs");
+        const cJSON *sweep = cJSON_GetObjectItemCaseSensitive(job, "sweep");
         int done = 0;
         bool interrupted = false;
+        if (sweep) { /* one sizing sweep: its result is the job's only result */
+            char *text = cJSON_PrintUnformatted(sweep);
+            api_error e = {0};
+            cJSON *r = text ? api_size_sweep(text, strlen(text), 1, NULL, NULL, &e) : NULL;
+            cJSON_free(text);
+            cJSON_AddItemToArray(results, r ? r : api_error_to_json(&e));
+            done = 1;
+        }
         for (const cJSON *sp = specs ? specs->child : NULL; sp; sp = sp->next) {
             if (stopping(s)) { /* left running: the next start queues it again */
                 interrupted = true;
@@ -195,7 +211,7 @@ static void *runner(void *arg)
             cJSON_free(text);
         }
         cJSON_Delete(results);
-        cJSON_Delete(specs);
+        cJSON_Delete(job);
     }
     return NULL;
 }

@@ -16,7 +16,8 @@
 static int usage(FILE *f, int rc)
 {
     fprintf(f, "usage: evtorqued [--bind 127.0.0.1] [--port 8080] [--db var/evtorque.db] [--workers N]\n"
-               "                 [--static static] [--token-file FILE] [--cors-origin ORIGIN] [--allow-remote]\n\n"
+               "                 [--static static] [--schema-dir schema] [--token-file FILE] [--cors-origin ORIGIN]\n"
+               "                 [--allow-remote]\n\n"
                "The evtorque HTTP service: POST /api/v1/simulate, /maps, /losses, /performance,\n"
                "/jobs; GET /api/v1/health, /presets, /cycles, /schema/spec, /openapi.json,\n"
                "/metrics; the dashboard from the static directory. --db \"\" keeps the cache in\n"
@@ -29,6 +30,7 @@ static int usage(FILE *f, int rc)
 int main(int argc, char **argv)
 {
     const char *bind_addr = "127.0.0.1", *db = "var/evtorque.db", *static_dir = "static";
+    const char *schema_dir = "schema";
     long port = 8080, workers = sysconf(_SC_NPROCESSORS_ONLN);
     const char *token_file = NULL, *cors = NULL;
     bool allow_remote = false;
@@ -49,6 +51,8 @@ int main(int argc, char **argv)
             workers = strtol(argv[++i], NULL, 10);
         } else if (!strcmp(argv[i], "--static") && has) {
             static_dir = argv[++i];
+        } else if (!strcmp(argv[i], "--schema-dir") && has) {
+            schema_dir = argv[++i];
         } else if (!strcmp(argv[i], "--token-file") && has) {
             token_file = argv[++i];
         } else if (!strcmp(argv[i], "--cors-origin") && has) {
@@ -86,6 +90,7 @@ int main(int argc, char **argv)
     s.cors_origin = cors;
     char real[PATH_MAX];
     s.static_dir = static_dir[0] && realpath(static_dir, real) ? strdup(real) : NULL;
+    s.schema_dir = schema_dir[0] && realpath(schema_dir, real) ? strdup(real) : NULL;
     if (db[0] && !strncmp(db, "var/", 4))
         mkdir("var", 0755); /* the default database lives under a git-ignored var/ */
     s.cache = srv_cache_open(db, 32, s.db_note, sizeof s.db_note);
@@ -96,5 +101,6 @@ int main(int argc, char **argv)
     const int rc = srv_http_serve(&s, bind_addr, (int)port, (size_t)workers, allow_remote);
     srv_cache_close(s.cache);
     free((void *)s.static_dir);
+    free((void *)s.schema_dir);
     return rc;
 }

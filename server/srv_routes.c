@@ -75,7 +75,34 @@ static void schema(srv_server *s, const char *param, const char *body, size_t le
         srv_reply_json(out, 200, api_spec_schema());
         return;
     }
-    api_fail(&e, 404, "not_found", "", "unknown schema \"%.60s\"; known: spec", param ? param : "");
+    /* the result schemas: schema/NAME.json from the schema directory, names [a-z0-9-] only */
+    char name[64];
+    snprintf(name, sizeof name, "%s", param ? param : "");
+    char *dot = strstr(name, ".json");
+    if (dot && !dot[5])
+        *dot = '\0';
+    bool ok = name[0] && s->schema_dir;
+    for (const char *c = name; *c && ok; c++)
+        ok = (*c >= 'a' && *c <= 'z') || (*c >= '0' && *c <= '9') || *c == '-';
+    char path[1024];
+    FILE *f = ok && snprintf(path, sizeof path, "%s/%s.json", s->schema_dir, name) < (int)sizeof path
+                  ? fopen(path, "rb") : NULL;
+    if (f) {
+        char *buf = malloc(1 << 20);
+        const size_t n = buf ? fread(buf, 1, (1 << 20) - 1, f) : 0;
+        fclose(f);
+        if (buf) {
+            buf[n] = '\0';
+            out->status = 200;
+            out->body = buf;
+            out->len = n;
+            out->content_type = "application/schema+json";
+            return;
+        }
+    }
+    api_fail(&e, 404, "not_found", "", "unknown schema \"%.60s\"; known: spec, simulate-result, "
+             "map-result, losses-result, performance-result, sizing-result, cycles-result, "
+             "cycle-result, presets-result, error", param ? param : "");
     srv_reply_error(out, &e);
 }
 

@@ -310,6 +310,48 @@ with open(os.path.join(ROOT, "docs", "spec-reference.md")) as f:
     check(ref.returncode == 0 and f.read() == ref.stdout, "docs/spec-reference.md is up to date (make schema)")
 check(schema["properties"]["vehicle"]["properties"]["mass_kg"]["exclusiveMinimum"] == 0, "schema bounds")
 
+# results against the schemas in schema/ (DESIGN.md: every request and response)
+SCHEMAS = os.path.join(ROOT, "schema")
+
+
+def conforms(v, s, path="", errs=None):
+    errs = [] if errs is None else errs
+    if "$ref" in s:
+        return errs  # the spec echo: checked by decoding it again elsewhere
+    t = s.get("type")
+    ts = t if isinstance(t, list) else [t]
+    kind = ("null" if v is None else "boolean" if isinstance(v, bool) else "number" if isinstance(v, (int, float))
+            else "string" if isinstance(v, str) else "array" if isinstance(v, list) else "object")
+    if t and kind not in ts:
+        errs.append("%s: %s, schema says %s" % (path, kind, t))
+        return errs
+    if kind == "object":
+        for k in s.get("required", []):
+            if k not in v:
+                errs.append("%s: %s missing" % (path, k))
+        for k, x in v.items():
+            if k in s.get("properties", {}):
+                conforms(x, s["properties"][k], path + "/" + k, errs)
+    if kind == "array" and "items" in s:
+        for i, x in enumerate(v[:50]):
+            conforms(x, s["items"], "%s/%d" % (path, i), errs)
+    return errs
+
+
+for name, out in (("simulate-result", run_json(["simulate", spec_file({"preset": "quad-suv", "cycle": "hwfet"})])),
+                  ("map-result", run_json(["map", spec_file({"preset": "model3-awd"})])),
+                  ("losses-result", run_json(["losses", spec_file({"preset": "model3-awd"})])),
+                  ("performance-result", run_json(["perf", spec_file({"preset": "model3-awd"})])),
+                  ("sizing-result", run_json(["size", spec_file({"base": {"preset": "quad-suv"}, "requirements": {"range_km": 300}})])),
+                  ("cycles-result", run_json(["cycles"])), ("cycle-result", run_json(["cycles", "nedc"])),
+                  ("presets-result", run_json(["presets"]))):
+    with open(os.path.join(SCHEMAS, name + ".json")) as f:
+        errs = conforms(out, json.load(f))
+    check(not errs, "%s conforms to schema/%s.json: %s" % (name, name, errs[:3]))
+rc, _, err = run(["perf", "/nonexistent.json"])
+with open(os.path.join(SCHEMAS, "error.json")) as f:
+    check(not conforms(json.loads(err), json.load(f)), "errors conform to schema/error.json")
+
 # the README's worked example prints what the README shows
 with open(os.path.join(ROOT, "README.md")) as f:
     readme = f.read()

@@ -36,7 +36,8 @@ class Daemon:
         self.port = free_port()
         self.log = open(os.path.join(tmp, "log%d" % self.port), "w")
         self.p = subprocess.Popen([EVD, "--bind", "127.0.0.1", "--port", str(self.port), "--db", DB,
-                                   "--workers", "2", "--static", os.path.join(ROOT, "static")],
+                                   "--workers", "2", "--static", os.path.join(ROOT, "static"),
+                                   "--schema-dir", os.path.join(ROOT, "schema")],
                                   stdout=subprocess.DEVNULL, stderr=self.log)
         for _ in range(200):
             try:
@@ -102,6 +103,10 @@ st, body = d.json("GET", "/api/v1/schema/spec")
 check(st == 200 and body["$schema"].startswith("https://json-schema.org/draft/2020-12"), "schema")
 with open(os.path.join(ROOT, "schema", "spec.json")) as f:
     check(json.load(f) == body, "served schema equals schema/spec.json")
+st, ct, raw = d.get("/api/v1/schema/simulate-result")
+with open(os.path.join(ROOT, "schema", "simulate-result.json")) as f:
+    check(st == 200 and json.loads(raw) == json.load(f), "result schemas are served from schema/")
+check(d.get("/api/v1/schema/..%2fetc")[0] == 404, "schema names are checked")
 st, body = d.json("GET", "/api/v1/openapi.json")
 check(st == 200 and "/api/v1/simulate" in body["paths"] and "post" in body["paths"]["/api/v1/simulate"], "openapi")
 st, ct, raw = d.get("/metrics")
@@ -337,6 +342,20 @@ check(job["status"] == "done" and job["done"] == 3 and job["progress"] == 1.0, "
 check("error" in job["results"][1] and job["results"][1]["error"]["path"] == "/vehicle/mass_kg", "job keeps its bad spec's error")
 check(job["results"][0]["results"]["ED"]["battery_energy_wh"] == cli(["simulate"], specs[0])["results"]["ED"]["battery_energy_wh"],
       "job result equals the CLI")
+
+# a sweep as a job
+swreq = {"base": {"preset": "quad-suv"}, "requirements": {"accel_0_100_s": 8},
+         "sweep": {"ratios": [10.5], "technologies": ["pmsm", "im"], "cycles": ["sc03"]}}
+st, body = d.json("POST", "/api/v1/jobs", {"sweep": swreq})
+check(st == 202, "sweep job accepted")
+for _ in range(600):
+    st, sj = d.json("GET", "/api/v1/jobs/%d" % body["id"])
+    if sj["status"] == "done":
+        break
+    time.sleep(0.05)
+check(sj["status"] == "done" and len(sj["results"][0]["points"]) == 2 and "pareto" in sj["results"][0], "sweep job result")
+st, body = d.json("POST", "/api/v1/jobs", {"sweep": swreq, "specs": []})
+check(st == 422 and body["error"]["path"] == "/sweep", "a job is specs or a sweep, not both")
 
 # SIGTERM drains and exits 0; the cache and the job survive the restart
 check(d.stop() == 0, "SIGTERM: exit 0")
