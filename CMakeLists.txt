@@ -106,6 +106,9 @@ add_test(NAME api.daemon COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR
   $<TARGET_FILE:evtorqued> $<TARGET_FILE:evtorque> ${CMAKE_CURRENT_SOURCE_DIR})
 set_tests_properties(api.daemon PROPERTIES TIMEOUT 600)
 
+add_test(NAME api.packaging COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/tests/api/test_packaging.py
+  $<TARGET_FILE:evtorqued> ${CMAKE_CURRENT_SOURCE_DIR})
+
 # The dashboard in Debian's chromium through playwright-core (make installs both).
 find_program(NODE_EXECUTABLE node REQUIRED)
 add_test(NAME browser.dashboard COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/browser/dashboard.test.mjs
