@@ -4,7 +4,12 @@ Kubernetes manifests parse and say what CI does; two daemons behind Debian's ngi
 docker/nginx.conf, serve a batch of requests spread over both with results identical to one
 daemon's. Usage: test_packaging.py EVTORQUED PROJECT_ROOT"""
 import http.client, json, os, re, shutil, signal, socket, subprocess, sys, tempfile, time
-import yaml
+try:
+    import yaml
+except ImportError:  # Debian's python3-yaml (tools/deps.sh) belongs to /usr/bin/python3
+    if os.path.exists("/usr/bin/python3") and os.path.realpath(sys.executable) != os.path.realpath("/usr/bin/python3"):
+        os.execv("/usr/bin/python3", ["/usr/bin/python3"] + sys.argv)
+    raise
 
 EVD, ROOT = sys.argv[1], sys.argv[2]
 passed = failed = 0
