@@ -7,7 +7,7 @@ SAN_BUILD  ?= build-san
 JOBS       ?= $(shell nproc 2>/dev/null || echo 2)
 CMAKE_ARGS ?=
 
-.PHONY: all deps build test test-plain test-sanitize bench run schema clean dashboard fuzz
+.PHONY: all deps build test test-plain test-sanitize test-tsan test-valgrind bench run schema clean dashboard fuzz
 
 all: build
 
@@ -41,6 +41,22 @@ test-sanitize: deps dashboard
 	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
 	    ctest --test-dir $(SAN_BUILD) --output-on-failure -j$(JOBS)
 
+# ThreadSanitizer over the whole suite, and valgrind memcheck over the core tests (not yet
+# part of `make test`: see docs/reliability.md).
+TSAN_BUILD ?= build-tsan
+test-tsan: deps dashboard
+	cmake -S . -B $(TSAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DEVTORQUE_WERROR=ON \
+	    -DEVTORQUE_SANITIZE=thread $(CMAKE_ARGS)
+	cmake --build $(TSAN_BUILD) -j$(JOBS)
+	TSAN_OPTIONS=halt_on_error=1 ctest --test-dir $(TSAN_BUILD) --output-on-failure
+
+CORE_TESTS = num veh perf cyc gbx inv bat mot dt alloc sim
+test-valgrind: build
+	for t in $(CORE_TESTS); do \
+	    valgrind -q --error-exitcode=9 --leak-check=full $(BUILD)/test_$$t > /dev/null || exit 1; \
+	done
+	@echo "valgrind: $(words $(CORE_TESTS)) core tests clean"
+
 bench: build
 	$(BUILD)/bench_core
 	sh tools/bench_batch.sh $(BUILD)/evtorque
@@ -68,4 +84,4 @@ fuzz: deps
 	done
 
 clean:
-	rm -rf $(BUILD) $(SAN_BUILD) static/vendor
+	rm -rf $(BUILD) $(SAN_BUILD) $(TSAN_BUILD) $(FUZZ_BUILD) static/vendor
