@@ -106,6 +106,10 @@ add_test(NAME api.daemon COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR
   $<TARGET_FILE:evtorqued> $<TARGET_FILE:evtorque> ${CMAKE_CURRENT_SOURCE_DIR})
 set_tests_properties(api.daemon PROPERTIES TIMEOUT 600)
 
+add_test(NAME api.faults COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/tests/api/test_faults.py
+  $<TARGET_FILE:evtorqued> ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(api.faults PROPERTIES TIMEOUT 600)
+
 add_test(NAME api.packaging COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/tests/api/test_packaging.py
   $<TARGET_FILE:evtorqued> ${CMAKE_CURRENT_SOURCE_DIR})
 

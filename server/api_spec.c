@@ -1088,12 +1088,25 @@ static int expand(cJSON *obj, const char *kind, const char *path, api_error *err
 
 /* ---------- entry points ---------- */
 
+/* A byte JSON forbids raw anywhere: a control character other than tab, CR and LF. */
+static bool raw_control(char c)
+{
+    return (unsigned char)c < 0x20 && c != '\t' && c != '\r' && c != '\n';
+}
+
 cJSON *api_json_parse(const char *text, size_t len, api_error *err)
 {
     const char *end = NULL;
     if (len == 0)
         return api_fail(err, 400, "bad_json", "", "empty body: expected a JSON object"), NULL;
-    cJSON *doc = cJSON_ParseWithLengthOpts(text, len, &end, 0);
+    /* JSON allows no raw control character (strings must escape them); cJSON would keep a NUL
+     * and cut the string there, so a body holding one is refused before it is parsed. */
+    for (size_t i = 0; i < len; i++)
+        if (raw_control(text[i])) {
+            end = text + i;
+            break;
+        }
+    cJSON *doc = end ? NULL : cJSON_ParseWithLengthOpts(text, len, &end, 0);
     if (doc) {
         /* Only white space may follow the document. */
         while (end && (size_t)(end - text) < len && strchr(" \t\r\n", *end) && *end)
@@ -1114,7 +1127,11 @@ cJSON *api_json_parse(const char *text, size_t len, api_error *err)
             col++;
         }
     }
-    api_fail(err, 400, "bad_json", "", "malformed JSON at line %zu, column %zu", line, col);
+    if (off < len && raw_control(text[off]))
+        api_fail(err, 400, "bad_json", "", "control character 0x%02x at line %zu, column %zu: JSON needs it escaped",
+                 (unsigned char)text[off], line, col);
+    else
+        api_fail(err, 400, "bad_json", "", "malformed JSON at line %zu, column %zu", line, col);
     return NULL;
 }
 

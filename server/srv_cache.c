@@ -25,8 +25,10 @@ struct srv_cache {
     int n, cap;
     unsigned long clock;
     long hits, misses;
-    pthread_mutex_t db_lock; /* guards db */
+    pthread_mutex_t db_lock; /* guards db and the write-failure fields below */
     sqlite3 *db;
+    long write_errors;     /* map stores the database refused (full disk, read-only, I/O) */
+    char last_error[160];  /* the latest of them, "" if none */
 };
 
 static void sha256_hex(const void *data, size_t n, char out[65])
@@ -124,6 +126,16 @@ bool srv_cache_persistent(const srv_cache *c)
     return c->db != NULL;
 }
 
+bool srv_cache_writable(srv_cache *c, long *write_errors, char *why, size_t why_cap)
+{
+    pthread_mutex_lock(&c->db_lock);
+    const bool ok = c->db && !c->last_error[0];
+    *write_errors = c->write_errors;
+    snprintf(why, why_cap, "%s", c->last_error);
+    pthread_mutex_unlock(&c->db_lock);
+    return ok;
+}
+
 sqlite3 *srv_cache_db(srv_cache *c)
 {
     return c->db;
@@ -179,8 +191,13 @@ static void db_store(srv_cache *c, const char *key, const alloc_map *m)
                            -1, &st, NULL) == SQLITE_OK &&
         sqlite3_bind_text(st, 1, key, -1, SQLITE_STATIC) == SQLITE_OK &&
         sqlite3_bind_text(st, 2, sha, -1, SQLITE_STATIC) == SQLITE_OK &&
-        sqlite3_bind_blob(st, 3, buf, (int)n, SQLITE_STATIC) == SQLITE_OK)
-        (void)sqlite3_step(st);
+        sqlite3_bind_blob(st, 3, buf, (int)n, SQLITE_STATIC) == SQLITE_OK &&
+        sqlite3_step(st) == SQLITE_DONE) {
+        c->last_error[0] = '\0'; /* the database takes writes again */
+    } else { /* the map stays in memory; the failure is counted and reported */
+        c->write_errors++;
+        snprintf(c->last_error, sizeof c->last_error, "storing a map failed: %s", sqlite3_errmsg(c->db));
+    }
     sqlite3_finalize(st);
     pthread_mutex_unlock(&c->db_lock);
     free(buf);

@@ -28,6 +28,10 @@ typedef struct srv_models {
 srv_cache *srv_cache_open(const char *db_path, int capacity, char *why, size_t why_cap);
 void srv_cache_close(srv_cache *c); /* accepts NULL */
 bool srv_cache_persistent(const srv_cache *c);
+/* Whether the last map store succeeded (false without a database); the count of refused
+ * stores since start and the latest failure's text ("" if the last store worked). A refused
+ * store (full disk, read-only file, I/O error) leaves the map served from memory. */
+bool srv_cache_writable(srv_cache *c, long *write_errors, char *why, size_t why_cap);
 
 /* The models of a spec, built or found; *hit tells whether the maps came from a cache (memory
  * or database). Ownership: a reference, release with srv_cache_release(). NULL with err. */

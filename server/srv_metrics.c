@@ -99,5 +99,13 @@ char *srv_metrics_text(srv_server *s)
             "# HELP evtorque_cache_persistent 1 if the SQLite cache is in use.\n"
             "# TYPE evtorque_cache_persistent gauge\nevtorque_cache_persistent %d\n",
         hits, misses, entries, srv_cache_persistent(s->cache) ? 1 : 0);
+    long write_errors = 0;
+    char why[160];
+    const bool writable = srv_cache_writable(s->cache, &write_errors, why, sizeof why);
+    put(&b, "# HELP evtorque_cache_writable 1 if the last map store in SQLite succeeded.\n"
+            "# TYPE evtorque_cache_writable gauge\nevtorque_cache_writable %d\n"
+            "# HELP evtorque_cache_write_errors_total Map stores the database refused.\n"
+            "# TYPE evtorque_cache_write_errors_total counter\nevtorque_cache_write_errors_total %ld\n",
+        writable ? 1 : 0, write_errors);
     return b.p;
 }

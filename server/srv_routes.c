@@ -40,8 +40,17 @@ static void health(srv_server *s, const char *param, const char *body, size_t le
     cJSON_AddStringToObject(o, "model_version", EVTORQUE_MODEL_VERSION);
     cJSON *c = cJSON_AddObjectToObject(o, "cache");
     cJSON_AddBoolToObject(c, "persistent", srv_cache_persistent(s->cache));
+    long write_errors = 0;
+    char why[160];
+    const bool writable = srv_cache_writable(s->cache, &write_errors, why, sizeof why);
+    cJSON_AddBoolToObject(c, "writable", writable);
+    cJSON_AddNumberToObject(c, "write_errors", (double)write_errors);
     if (!srv_cache_persistent(s->cache))
         cJSON_AddStringToObject(c, "note", s->db_note[0] ? s->db_note : "no database: caching in memory only");
+    else if (!writable)
+        cJSON_AddStringToObject(c, "note", why);
+    if (s->db_note[0] || (srv_cache_persistent(s->cache) && !writable)) /* a database was asked for */
+        cJSON_ReplaceItemInObject(o, "status", cJSON_CreateString("degraded"));
     srv_reply_json(out, 200, o);
 }
 
