@@ -71,6 +71,7 @@ typedef struct srv_metrics {
     long lat_count[SRV_LAT_BUCKETS + 1];
     double lat_sum_s;
     long simulations;
+    long timeouts;    /* pooled requests answered 504 past the budget */
 } srv_metrics;
 
 struct srv_server {
@@ -87,6 +88,7 @@ struct srv_server {
     char db_note[256];         /* why the database is not in use, if it is not */
     const char *token;         /* bearer token the POST routes require, or NULL */
     const char *cors_origin;   /* Access-Control-Allow-Origin, or NULL: no CORS */
+    double budget_s;           /* a pooled request unanswered this long gets 504; 0: no budget */
 };
 
 const srv_route *srv_routes(size_t *n);

@@ -33,7 +33,38 @@ typedef struct request {
     srv_reply reply;
     bool replied;
     double t0;
+    /* Under wait_lock: holders (the connection, and the worker while pooled), whether the
+     * watchdog answered for a worker that ran past the budget, the pooled list. */
+    int refs;
+    bool expired;
+    double deadline;
+    struct request *next;
 } request;
+
+static pthread_mutex_t wait_lock = PTHREAD_MUTEX_INITIALIZER; /* guards refs, expired, pooled */
+static request *pooled;                                        /* requests handed to workers */
+
+static void request_free(request *r)
+{
+    free(r->reply.body);
+    free(r->body);
+    free(r);
+}
+
+/* Drop one holder (called with wait_lock held); true when it was the last. */
+static bool unref(request *r)
+{
+    return --r->refs == 0;
+}
+
+static void unlist(request *r)
+{
+    for (request **p = &pooled; *p; p = &(*p)->next)
+        if (*p == r) {
+            *p = r->next;
+            break;
+        }
+}
 
 static pthread_mutex_t flight_lock = PTHREAD_MUTEX_INITIALIZER; /* guards in_flight */
 static long in_flight;
@@ -168,12 +199,75 @@ static enum MHD_Result serve_static(request *r)
     return send_reply(r);
 }
 
+/* A worker: run the handler unless the watchdog already answered; hand the reply to the
+ * connection, or drop it when the connection has been answered with 504 meanwhile. */
 static void run_in_pool(void *arg)
 {
     request *r = arg;
-    r->route->handler(r->srv, r->param, r->body ? r->body : "", r->len, &r->reply);
-    r->replied = true;
-    MHD_resume_connection(r->conn);
+    pthread_mutex_lock(&wait_lock);
+    const bool skip = r->expired;
+    pthread_mutex_unlock(&wait_lock);
+    srv_reply rep = {.cache = -1};
+    if (!skip)
+        r->route->handler(r->srv, r->param, r->body ? r->body : "", r->len, &rep);
+    pthread_mutex_lock(&wait_lock);
+    if (!r->expired) {
+        unlist(r);
+        r->reply = rep;
+        rep.body = NULL;
+        r->replied = true;
+        MHD_resume_connection(r->conn);
+    }
+    const bool last = unref(r);
+    pthread_mutex_unlock(&wait_lock);
+    free(rep.body);
+    if (last)
+        request_free(r);
+}
+
+/* The watchdog: every pooled request past its deadline is answered with 504 (the worker, if it
+ * is running it, finishes and its reply is dropped). */
+static pthread_mutex_t watch_lock = PTHREAD_MUTEX_INITIALIZER;
+static pthread_cond_t watch_cond = PTHREAD_COND_INITIALIZER;
+static bool watch_stop;
+
+static void *watchdog(void *arg)
+{
+    srv_server *s = arg;
+    pthread_mutex_lock(&watch_lock);
+    while (!watch_stop) {
+        struct timespec ts;
+        clock_gettime(CLOCK_REALTIME, &ts);
+        ts.tv_nsec += 50 * 1000 * 1000;
+        if (ts.tv_nsec >= 1000000000L) {
+            ts.tv_sec++;
+            ts.tv_nsec -= 1000000000L;
+        }
+        pthread_cond_timedwait(&watch_cond, &watch_lock, &ts);
+        const double t = now_s();
+        pthread_mutex_lock(&wait_lock);
+        for (request **p = &pooled; *p;) {
+            request *r = *p;
+            if (t < r->deadline) {
+                p = &r->next;
+                continue;
+            }
+            *p = r->next;
+            r->expired = true;
+            api_error e;
+            api_fail(&e, 504, "timeout", "", "no answer within the %g s budget (--budget-s); the work was abandoned",
+                     s->budget_s);
+            srv_reply_error(&r->reply, &e);
+            r->replied = true;
+            MHD_resume_connection(r->conn);
+            pthread_mutex_lock(&s->metrics.lock);
+            s->metrics.timeouts++;
+            pthread_mutex_unlock(&s->metrics.lock);
+        }
+        pthread_mutex_unlock(&wait_lock);
+    }
+    pthread_mutex_unlock(&watch_lock);
+    return NULL;
 }
 
 /* Constant-time comparison of the bearer token. */
@@ -218,6 +312,7 @@ static enum MHD_Result start_request(srv_server *s, struct MHD_Connection *conn,
     flight(+1);
     r->srv = s;
     r->conn = conn;
+    r->refs = 1; /* the connection's */
     r->t0 = now_s();
     r->route_index = -1;
     r->reply.cache = -1;
@@ -292,7 +387,19 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
     }
     r->in_pool = true;
     MHD_suspend_connection(conn);
+    pthread_mutex_lock(&wait_lock);
+    r->refs++; /* the worker's */
+    if (s->budget_s > 0.0) {
+        r->deadline = now_s() + s->budget_s;
+        r->next = pooled;
+        pooled = r;
+    }
+    pthread_mutex_unlock(&wait_lock);
     if (!srv_pool_submit(&s->pool, run_in_pool, r)) {
+        pthread_mutex_lock(&wait_lock);
+        unlist(r);
+        r->refs--;
+        pthread_mutex_unlock(&wait_lock);
         MHD_resume_connection(conn);
         r->in_pool = false;
         return send_error(r, 503, "busy", "every worker is busy and the queue is full; retry %s", "in a second");
@@ -315,10 +422,14 @@ static void on_completed(void *cls, struct MHD_Connection *conn, void **con_cls,
     srv_metrics_observe(&s->metrics, r->route_index >= 0 ? r->route_index : (int)n_routes, status, dt);
     fprintf(stderr, "%s %s %d %.1f ms%s\n", r->method, r->path, status, dt * 1e3,
             r->reply.cache < 0 ? "" : r->reply.cache ? " cache=hit" : " cache=miss");
-    free(r->reply.body);
-    free(r->body);
-    free(r);
     *con_cls = NULL;
+    pthread_mutex_lock(&wait_lock);
+    unlist(r); /* a connection closed while pooled: the worker keeps its reference */
+    r->expired = true; /* and must not resume the connection */
+    const bool last = unref(r);
+    pthread_mutex_unlock(&wait_lock);
+    if (last)
+        request_free(r);
     flight(-1);
 }
 
@@ -368,6 +479,8 @@ int srv_http_serve(srv_server *s, const char *bind_addr, int port, size_t worker
         srv_pool_stop(&s->pool);
         return 1;
     }
+    pthread_t watch;
+    const bool watching = pthread_create(&watch, NULL, watchdog, s) == 0;
     fprintf(stderr, "evtorqued listening on http://%s:%d (%zu workers)\n", bind_addr, port, workers);
     int sig = 0;
     sigwait(&set, &sig);
@@ -379,6 +492,13 @@ int srv_http_serve(srv_server *s, const char *bind_addr, int port, size_t worker
         usleep(10000);
     srv_jobs_stop(s);
     srv_pool_stop(&s->pool);
+    if (watching) {
+        pthread_mutex_lock(&watch_lock);
+        watch_stop = true;
+        pthread_cond_signal(&watch_cond);
+        pthread_mutex_unlock(&watch_lock);
+        pthread_join(watch, NULL);
+    }
     MHD_stop_daemon(d);
     return 0;
 }

@@ -17,13 +17,15 @@ static int usage(FILE *f, int rc)
 {
     fprintf(f, "usage: evtorqued [--bind 127.0.0.1] [--port 8080] [--db var/evtorque.db] [--workers N]\n"
                "                 [--static static] [--schema-dir schema] [--token-file FILE] [--cors-origin ORIGIN]\n"
-               "                 [--allow-remote]\n\n"
+               "                 [--budget-s 300] [--allow-remote]\n\n"
                "The evtorque HTTP service: POST /api/v1/simulate, /maps, /losses, /performance,\n"
                "/jobs; GET /api/v1/health, /presets, /cycles, /schema/spec, /openapi.json,\n"
                "/metrics; the dashboard from the static directory. --db \"\" keeps the cache in\n"
                "memory. --token-file makes the POST routes require \"Authorization: Bearer TOKEN\".\n"
                "--cors-origin answers CORS for that origin (off by default). Binding beyond the\n"
-               "loopback needs --allow-remote. SIGTERM or SIGINT drains in-flight work and exits.\n");
+               "loopback needs --allow-remote. A request not answered within --budget-s seconds\n"
+               "(queued or running) gets 504; 0 turns the budget off. SIGTERM or SIGINT drains\n"
+               "in-flight work and exits.\n");
     return rc;
 }
 
@@ -34,6 +36,7 @@ int main(int argc, char **argv)
     long port = 8080, workers = sysconf(_SC_NPROCESSORS_ONLN);
     const char *token_file = NULL, *cors = NULL;
     bool allow_remote = false;
+    double budget_s = 300.0;
     for (int i = 1; i < argc; i++) {
         const bool has = i + 1 < argc;
         if (!strcmp(argv[i], "--version")) {
@@ -57,6 +60,13 @@ int main(int argc, char **argv)
             token_file = argv[++i];
         } else if (!strcmp(argv[i], "--cors-origin") && has) {
             cors = argv[++i];
+        } else if (!strcmp(argv[i], "--budget-s") && has) {
+            char *end = NULL;
+            budget_s = strtod(argv[++i], &end);
+            if (!end || *end || !(budget_s >= 0.0 && budget_s <= 86400.0)) {
+                fprintf(stderr, "evtorqued: --budget-s: expected seconds in [0, 86400], got %s\n", argv[i]);
+                return 2;
+            }
         } else if (!strcmp(argv[i], "--allow-remote")) {
             allow_remote = true;
         } else {
@@ -88,6 +98,7 @@ int main(int argc, char **argv)
         s.token = token;
     }
     s.cors_origin = cors;
+    s.budget_s = budget_s;
     char real[PATH_MAX];
     s.static_dir = static_dir[0] && realpath(static_dir, real) ? strdup(real) : NULL;
     s.schema_dir = schema_dir[0] && realpath(schema_dir, real) ? strdup(real) : NULL;

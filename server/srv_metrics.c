@@ -87,6 +87,8 @@ char *srv_metrics_text(srv_server *s)
     put(&b, "evtorque_request_seconds_sum %.6f\nevtorque_request_seconds_count %ld\n", m->lat_sum_s, cum);
     put(&b, "# HELP evtorque_simulations_total Cycle simulations run (one per strategy).\n"
             "# TYPE evtorque_simulations_total counter\nevtorque_simulations_total %ld\n", m->simulations);
+    put(&b, "# HELP evtorque_budget_timeouts_total Requests answered 504 past --budget-s.\n"
+            "# TYPE evtorque_budget_timeouts_total counter\nevtorque_budget_timeouts_total %ld\n", m->timeouts);
     pthread_mutex_unlock(&m->lock);
     put(&b, "# HELP evtorque_queue_depth Requests waiting for a worker.\n# TYPE evtorque_queue_depth gauge\n"
             "evtorque_queue_depth %zu\n", srv_pool_depth(&s->pool));

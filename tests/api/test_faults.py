@@ -3,7 +3,7 @@
 slowloris, many idle connections, pipelined requests, extreme numbers, NUL bytes, 1 MB
 strings, a 10,000-point cycle with NaN, oversized tables; kill -9 during map writes and during
 a job (the database stays intact, nothing half-written is served, the job finishes after a
-restart); a full and a read-only database disk (small tmpfs mounts, when run as root): the
+restart); a request past the time budget (504, running or queued); a full and a read-only database disk (small tmpfs mounts, when run as root): the
 daemon keeps computing without caching and says so in health and metrics.
 Usage: test_faults.py EVTORQUED PROJECT_ROOT"""
 import http.client, json, os, re, shutil, signal, socket, sqlite3, subprocess, sys, tempfile, threading, time
@@ -31,11 +31,11 @@ def free_port():
 
 
 class Daemon:
-    def __init__(self, db, workers=2):
+    def __init__(self, db, workers=2, extra=()):
         self.port = free_port()
         self.log_path = os.path.join(tmp, "log%d" % self.port)
         self.p = subprocess.Popen([EVD, "--bind", "127.0.0.1", "--port", str(self.port), "--db", db,
-                                   "--workers", str(workers)],
+                                   "--workers", str(workers)] + list(extra),
                                   stdout=subprocess.DEVNULL, stderr=open(self.log_path, "w"))
         for _ in range(200):
             try:
@@ -59,7 +59,7 @@ class Daemon:
 
     def kill(self, sig=signal.SIGKILL):
         self.p.send_signal(sig)
-        self.p.wait(timeout=20)
+        return self.p.wait(timeout=60)
 
 
 def healthy(d):
@@ -226,6 +226,41 @@ check(job["status"] == "done" and job["done"] == 12 and len(job["results"]) == 1
 e = [r["results"]["OPT"]["battery_energy_wh"] for r in job["results"]]
 check(max(e) == min(e), "every result of the resumed job is the same (identical specs)")
 d.kill(signal.SIGTERM)
+
+# ---------------------------------------------------------------- the per-request time budget
+d = Daemon("", workers=1, extra=["--budget-s", "0.2"])
+sweep = {"base": {"preset": "quad-suv"}, "requirements": {"accel_0_100_s": 8},
+         "sweep": {"ratios": [9, 10.5, 12], "technologies": ["pmsm", "im", "srm"], "cycles": ["sc03"]}}
+answers = []
+
+
+def post_sweep():
+    t = time.monotonic()
+    st, b = d.req("POST", "/api/v1/sizing", sweep)
+    answers.append((st, b, time.monotonic() - t))
+
+
+threads = [threading.Thread(target=post_sweep) for _ in range(2)]  # one running, one queued behind it
+for t in threads:
+    t.start()
+for t in threads:
+    t.join(timeout=60)
+check(len(answers) == 2 and all(st == 504 and b["error"]["code"] == "timeout" and el < 2 for st, b, el in answers),
+      "a running and a queued request past a 0.2 s budget get 504 in time: %s" % [(a[0], round(a[2], 2)) for a in answers])
+check(healthy(d), "health answers while the abandoned work finishes")
+for _ in range(200):  # the worker comes back once the abandoned sweep ends
+    st, b = d.req("POST", "/api/v1/performance", {"preset": "quad-suv"})
+    if st == 200:
+        break
+    time.sleep(0.1)
+check(st == 200, "the worker serves again after the abandoned work")
+st, metrics = d.req("GET", "/metrics")
+timeouts = int(re.search(rb"evtorque_budget_timeouts_total (\d+)", metrics).group(1))
+check(timeouts >= 2 and b'route="sizing",status="5xx"} 2' in metrics,
+      "the 504s are counted in the metrics (later ones: requests queued behind the abandoned work): %s" % [l for l in metrics.split(b"\n") if b"sizing" in l or b"timeouts_total " in l])
+check(d.kill(signal.SIGTERM) == 0, "clean exit (no leak of abandoned requests)")
+st = subprocess.run([EVD, "--budget-s", "soon"], capture_output=True, text=True, timeout=10)
+check(st.returncode == 2 and "--budget-s" in st.stderr, "a bad --budget-s is refused naming the flag")
 
 # ---------------------------------------------------------------- full and read-only disks
 if os.geteuid() != 0:

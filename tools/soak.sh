@@ -1,0 +1,29 @@
+#!/bin/sh
+# Load and soak (make soak): evtorqued on a loopback port with a fresh database, a 10 s warm-up,
+# then wrk at 64 connections for SOAK_S seconds (default 60) on a mixed workload; prints the
+# answers by status, latency percentiles and the daemon's RSS before and after the soak.
+# Usage: tools/soak.sh EVTORQUED [SECONDS]
+set -eu
+evd=$1
+secs=${2:-60}
+dir=$(mktemp -d)
+port=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+"$evd" --bind 127.0.0.1 --port "$port" --db "$dir/soak.db" --workers 2 2>"$dir/log" &
+pid=$!
+trap 'kill $pid 2>/dev/null; rm -rf "$dir"' EXIT
+for _ in $(seq 100); do
+    curl -sf "http://127.0.0.1:$port/api/v1/health" >/dev/null 2>&1 && break
+    sleep 0.1
+done
+rss() { awk '/^VmRSS/ {print $2}' "/proc/$pid/status"; }
+here=$(dirname "$0")
+echo "warm-up: 10 s, 16 connections"
+wrk -t2 -c16 -d10s -s "$here/soak.lua" "http://127.0.0.1:$port" | grep -E "answers|Requests/sec"
+before=$(rss)
+echo "soak: ${secs} s, 64 connections"
+wrk -t2 -c64 -d"${secs}s" --timeout 10s -s "$here/soak.lua" "http://127.0.0.1:$port" | grep -E "answers|Requests/sec"
+after=$(rss)
+echo "RSS after warm-up ${before} KiB, after the soak ${after} KiB, growth $((after - before)) KiB"
+curl -s "http://127.0.0.1:$port/metrics" | grep -E "^evtorque_(cache_(hits|misses)_total|budget_timeouts_total|queue_depth)"
+jobs=$(python3 -c "import sqlite3, sys; c = sqlite3.connect(sys.argv[1]); print(*c.execute(\"SELECT status, COUNT(*) FROM jobs GROUP BY status\").fetchall())" "$dir/soak.db")
+echo "jobs by status: $jobs"
