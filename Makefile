@@ -7,7 +7,7 @@ SAN_BUILD  ?= build-san
 JOBS       ?= $(shell nproc 2>/dev/null || echo 2)
 CMAKE_ARGS ?=
 
-.PHONY: all deps build test test-plain test-sanitize test-tsan test-valgrind bench run schema clean dashboard fuzz
+.PHONY: all deps build test test-plain test-sanitize test-tsan test-valgrind bench run schema clean dashboard fuzz soak
 
 all: build
 
@@ -60,6 +60,10 @@ test-valgrind: build
 bench: build
 	$(BUILD)/bench_core
 	sh tools/bench_batch.sh $(BUILD)/evtorque
+
+# A 60 s mixed load and soak at 64 connections (wrk, loopback); prints answers, latency, RSS.
+soak: build
+	sh tools/soak.sh $(BUILD)/evtorqued 60
 
 run: build
 	$(BUILD)/evtorqued --bind 127.0.0.1 --port 8080

@@ -1,9 +1,13 @@
 #!/bin/sh
-# Load and soak (make soak): evtorqued on a loopback port with a fresh database, a 10 s warm-up,
+# Load and soak (make soak): evtorqued on a loopback port with a fresh database, a 10 s warm-up
+# at the same concurrency,
 # then wrk at 64 connections for SOAK_S seconds (default 60) on a mixed workload; prints the
 # answers by status, latency percentiles and the daemon's RSS before and after the soak.
 # Usage: tools/soak.sh EVTORQUED [SECONDS]
 set -eu
+for tool in wrk curl; do
+    command -v $tool >/dev/null 2>&1 || { echo "soak: needs $tool (apt-get install -y wrk curl)" >&2; exit 1; }
+done
 evd=$1
 secs=${2:-60}
 dir=$(mktemp -d)
@@ -17,11 +21,14 @@ for _ in $(seq 100); do
 done
 rss() { awk '/^VmRSS/ {print $2}' "/proc/$pid/status"; }
 here=$(dirname "$0")
-echo "warm-up: 10 s, 16 connections"
-wrk -t2 -c16 -d10s -s "$here/soak.lua" "http://127.0.0.1:$port" | grep -E "answers|Requests/sec"
+echo "warm-up: 10 s, 64 connections (the soak's own concurrency)"
+wrk -t2 -c64 -d10s --timeout 10s -s "$here/soak.lua" "http://127.0.0.1:$port" | grep -E "answers|Requests/sec"
 before=$(rss)
 echo "soak: ${secs} s, 64 connections"
+(while sleep 10; do echo "  RSS $(rss) KiB"; done) &
+sampler=$!
 wrk -t2 -c64 -d"${secs}s" --timeout 10s -s "$here/soak.lua" "http://127.0.0.1:$port" | grep -E "answers|Requests/sec"
+kill $sampler
 after=$(rss)
 echo "RSS after warm-up ${before} KiB, after the soak ${after} KiB, growth $((after - before)) KiB"
 curl -s "http://127.0.0.1:$port/metrics" | grep -E "^evtorque_(cache_(hits|misses)_total|budget_timeouts_total|queue_depth)"

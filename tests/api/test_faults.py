@@ -106,7 +106,8 @@ idle = [socket.create_connection(("127.0.0.1", d.port)) for _ in range(300)]
 time.sleep(0.3)
 check(healthy(d), "answering with 300 idle connections open")
 grown = rss_kb(d.p.pid) - before
-check(grown < 16 * 1024, "300 idle connections cost %d KiB (< 16 MiB)" % grown)
+if "TSAN_OPTIONS" not in os.environ:  # ThreadSanitizer's shadow memory multiplies every allocation
+    check(grown < 16 * 1024, "300 idle connections cost %d KiB (< 16 MiB)" % grown)
 for s in idle:
     s.close()
 
