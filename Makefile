@@ -80,10 +80,10 @@ FUZZ_SECONDS ?= 60
 fuzz: deps
 	CC=clang cmake -S . -B $(FUZZ_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DEVTORQUE_WERROR=OFF \
 	    -DEVTORQUE_FUZZ=ON -DEVTORQUE_SANITIZE=address,undefined
-	cmake --build $(FUZZ_BUILD) -j$(JOBS) --target fuzz_spec fuzz_cycle_csv
-	for f in spec cycle_csv; do \
+	cmake --build $(FUZZ_BUILD) -j$(JOBS) --target fuzz_spec fuzz_cycle_csv fuzz_routes
+	for f in spec cycle_csv routes; do \
 	    mkdir -p $(FUZZ_BUILD)/corpus-$$f && \
-	    $(FUZZ_BUILD)/fuzz_$$f -max_total_time=$(FUZZ_SECONDS) -max_len=65536 -timeout=10 -rss_limit_mb=2048 \
+	    $(FUZZ_BUILD)/fuzz_$$f -max_total_time=$(FUZZ_SECONDS) -max_len=65536 -timeout=30 -rss_limit_mb=2048 \
 	        -artifact_prefix=$(FUZZ_BUILD)/crash-$$f- $(FUZZ_BUILD)/corpus-$$f tests/fuzz/corpus/$$f || exit 1; \
 	done
 

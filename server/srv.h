@@ -92,6 +92,9 @@ struct srv_server {
 };
 
 const srv_route *srv_routes(size_t *n);
+/* The route for a method and path, or NULL; *index its place in srv_routes(); *path_known
+ * whether some route has this path (with another method: 405 rather than 404). */
+const srv_route *srv_route_find(const char *method, const char *path, int *index, bool *path_known);
 void srv_reply_json(srv_reply *r, int status, cJSON *body);           /* takes ownership */
 void srv_reply_error(srv_reply *r, const api_error *e);
 void srv_metrics_observe(srv_metrics *m, int route, int status, double seconds);

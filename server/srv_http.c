@@ -130,28 +130,6 @@ static enum MHD_Result send_error(request *r, int status, const char *code, cons
     return send_reply(r);
 }
 
-/* The route for a path, or NULL; *method_ok says whether some route has this path and method. */
-static const srv_route *find_route(const char *method, const char *path, int *index, bool *path_known)
-{
-    size_t n;
-    const srv_route *routes = srv_routes(&n);
-    const srv_route *hit = NULL;
-    *path_known = false;
-    for (size_t i = 0; i < n; i++) {
-        const size_t l = strlen(routes[i].path);
-        const bool match = routes[i].prefix ? !strncmp(path, routes[i].path, l) && path[l] && !strchr(path + l, '/')
-                                            : !strcmp(path, routes[i].path);
-        if (!match)
-            continue;
-        *path_known = true;
-        if (!strcmp(method, routes[i].method) && !hit) {
-            hit = &routes[i];
-            *index = (int)i;
-        }
-    }
-    return hit;
-}
-
 static const char *mime_type(const char *path)
 {
     static const char *const map[][2] = {
@@ -321,7 +299,7 @@ static enum MHD_Result start_request(srv_server *s, struct MHD_Connection *conn,
     bool known = false;
     if (!strcmp(method, "OPTIONS") && s->cors_origin)
         return preflight(r);
-    r->route = find_route(method, r->path, &r->route_index, &known);
+    r->route = srv_route_find(method, r->path, &r->route_index, &known);
     if (r->route && r->route->prefix)
         r->param = r->path + strlen(r->route->path);
     if (!r->route && known)

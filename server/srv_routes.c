@@ -287,3 +287,25 @@ const srv_route *srv_routes(size_t *n)
     *n = sizeof routes / sizeof routes[0];
     return routes;
 }
+
+/* The first route with this method and path (see srv.h). */
+const srv_route *srv_route_find(const char *method, const char *path, int *index, bool *path_known)
+{
+    size_t n;
+    const srv_route *all = srv_routes(&n);
+    const srv_route *hit = NULL;
+    *path_known = false;
+    for (size_t i = 0; i < n; i++) {
+        const size_t l = strlen(all[i].path);
+        const bool match = all[i].prefix ? !strncmp(path, all[i].path, l) && path[l] && !strchr(path + l, '/')
+                                            : !strcmp(path, all[i].path);
+        if (!match)
+            continue;
+        *path_known = true;
+        if (!strcmp(method, all[i].method) && !hit) {
+            hit = &all[i];
+            *index = (int)i;
+        }
+    }
+    return hit;
+}
