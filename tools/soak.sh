@@ -1,8 +1,8 @@
 #!/bin/sh
-# Load and soak (make soak): evtorqued on a loopback port with a fresh database, a 10 s warm-up
-# at the same concurrency,
-# then wrk at 64 connections for SOAK_S seconds (default 60) on a mixed workload; prints the
-# answers by status, latency percentiles and the daemon's RSS before and after the soak.
+# Load and soak (make soak): evtorqued on a loopback port with a fresh database, a 20 s warm-up
+# at the same concurrency, then wrk at 64 connections for SECONDS (default 60) on a mixed
+# workload; prints the answers by status, latency percentiles and the daemon's RSS, sampled
+# every 10 s, before and after the soak.
 # Usage: tools/soak.sh EVTORQUED [SECONDS]
 set -eu
 for tool in wrk curl; do
@@ -21,8 +21,12 @@ for _ in $(seq 100); do
 done
 rss() { awk '/^VmRSS/ {print $2}' "/proc/$pid/status"; }
 here=$(dirname "$0")
-echo "warm-up: 10 s, 64 connections (the soak's own concurrency)"
-wrk -t2 -c64 -d10s --timeout 10s -s "$here/soak.lua" "http://127.0.0.1:$port" | grep -E "answers|Requests/sec"
+# Warm-up: two 10 s runs at the soak's concurrency; the second starts, like the soak, with the
+# queue still full of the first run's abandoned requests, so the 503 path is warm too.
+for run in 1 2; do
+    echo "warm-up $run: 10 s, 64 connections"
+    wrk -t2 -c64 -d10s --timeout 10s -s "$here/soak.lua" "http://127.0.0.1:$port" | grep -E "answers|Requests/sec"
+done
 before=$(rss)
 echo "soak: ${secs} s, 64 connections"
 (while sleep 10; do echo "  RSS $(rss) KiB"; done) &
