@@ -29,7 +29,7 @@ typedef struct request {
     const char *param;
     char *body;
     size_t len, cap;
-    bool too_large, queued, in_pool;
+    bool too_large, queued;
     srv_reply reply;
     bool replied;
     double t0;
@@ -363,7 +363,6 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
         r->route->handler(s, r->param, r->body ? r->body : "", r->len, &r->reply);
         return send_reply(r);
     }
-    r->in_pool = true;
     MHD_suspend_connection(conn);
     pthread_mutex_lock(&wait_lock);
     r->refs++; /* the worker's */
@@ -379,7 +378,6 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
         r->refs--;
         pthread_mutex_unlock(&wait_lock);
         MHD_resume_connection(conn);
-        r->in_pool = false;
         return send_error(r, 503, "busy", "every worker is busy and the queue is full; retry %s", "in a second");
     }
     return MHD_YES;

@@ -5,17 +5,9 @@ the cycle CSVs and from closed forms, not taken from the program.
 Usage: test_cli.py EVTORQUE_BINARY PROJECT_ROOT"""
 import csv, json, math, os, subprocess, sys, tempfile
 
+from harness import check, finish
+
 EVT, ROOT = sys.argv[1], sys.argv[2]
-passed = failed = 0
-
-
-def check(cond, what):
-    global passed, failed
-    if cond:
-        passed += 1
-    else:
-        failed += 1
-        print("FAILED:", what)
 
 
 def run(args, stdin=None):
@@ -373,5 +365,4 @@ if marker in readme:
             same = same and a == b
     check(same, "README example output is current")
 
-print("%d passed, %d failed" % (passed, failed))
-sys.exit(1 if failed else 0)
+finish()

@@ -6,25 +6,9 @@ answered with the right status and a JSON error, jobs surviving a restart, SIGTE
 Usage: test_daemon.py EVTORQUED EVTORQUE PROJECT_ROOT"""
 import http.client, json, os, shutil, signal, socket, sqlite3, subprocess, sys, tempfile, threading, time
 
+from harness import check, finish, free_port
+
 EVD, EVT, ROOT = sys.argv[1], sys.argv[2], sys.argv[3]
-passed = failed = 0
-
-
-def check(cond, what):
-    global passed, failed
-    if cond:
-        passed += 1
-    else:
-        failed += 1
-        print("FAILED:", what)
-
-
-def free_port():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    p = s.getsockname()[1]
-    s.close()
-    return p
 
 
 tmp = tempfile.mkdtemp()
@@ -377,5 +361,4 @@ check(d.stop() == 0, "SIGTERM: exit 0")
 
 shutil.rmtree(tmp, ignore_errors=True)
 shutil.rmtree(link_dir, ignore_errors=True)
-print("%d passed, %d failed" % (passed, failed))
-sys.exit(1 if failed else 0)
+finish()

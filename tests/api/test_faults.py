@@ -8,26 +8,10 @@ daemon keeps computing without caching and says so in health and metrics.
 Usage: test_faults.py EVTORQUED PROJECT_ROOT"""
 import http.client, json, os, re, shutil, signal, socket, sqlite3, subprocess, sys, tempfile, threading, time
 
+from harness import check, finish, free_port
+
 EVD, ROOT = sys.argv[1], sys.argv[2]
-passed = failed = 0
 tmp = tempfile.mkdtemp()
-
-
-def check(cond, what):
-    global passed, failed
-    if cond:
-        passed += 1
-    else:
-        failed += 1
-        print("FAILED:", what)
-
-
-def free_port():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    p = s.getsockname()[1]
-    s.close()
-    return p
 
 
 class Daemon:
@@ -304,5 +288,4 @@ else:
             subprocess.run(["umount", mnt])
 
 shutil.rmtree(tmp, ignore_errors=True)
-print("faults: %d passed, %d failed" % (passed, failed))
-sys.exit(1 if failed else 0)
+finish('faults')

@@ -4,6 +4,8 @@ Kubernetes manifests parse and say what CI does; two daemons behind Debian's ngi
 docker/nginx.conf, serve a batch of requests spread over both with results identical to one
 daemon's. Usage: test_packaging.py EVTORQUED PROJECT_ROOT"""
 import http.client, json, os, re, shutil, signal, socket, subprocess, sys, tempfile, time
+
+from harness import check, finish, free_port
 try:
     import yaml
 except ImportError:  # Debian's python3-yaml (tools/deps.sh) belongs to /usr/bin/python3
@@ -12,16 +14,6 @@ except ImportError:  # Debian's python3-yaml (tools/deps.sh) belongs to /usr/bin
     raise
 
 EVD, ROOT = sys.argv[1], sys.argv[2]
-passed = failed = 0
-
-
-def check(cond, what):
-    global passed, failed
-    if cond:
-        passed += 1
-    else:
-        failed += 1
-        print("FAILED:", what)
 
 
 # the Dockerfile: known instructions, two stages, the build runs what CI runs
@@ -64,14 +56,6 @@ check(kinds["Deployment"]["spec"]["template"]["spec"]["containers"][0]["readines
 
 # scale-out: two daemons behind nginx
 nginx = shutil.which("nginx") or "/usr/sbin/nginx"
-
-
-def free_port():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    p = s.getsockname()[1]
-    s.close()
-    return p
 
 
 def post(port, path, body):
@@ -132,5 +116,4 @@ finally:
         d.send_signal(signal.SIGTERM)
         d.wait(timeout=20)
     shutil.rmtree(tmp, ignore_errors=True)
-print("%d passed, %d failed" % (passed, failed))
-sys.exit(1 if failed else 0)
+finish()
