@@ -98,10 +98,14 @@ try:
              for i in range(20)]
     through = [post(front, "/api/v1/simulate", s) for s in specs]
     check(all(st == 200 for st, _ in through), "20 requests answered through nginx")
-    served = []
-    for lg in logs:
-        with open(lg) as f:
-            served.append(sum(1 for l in f if l.startswith("POST /api/v1/simulate")))
+    for _ in range(50):  # a daemon logs a request once it has been answered: give it a moment
+        served = []
+        for lg in logs:
+            with open(lg) as f:
+                served.append(sum(1 for l in f if l.startswith("POST /api/v1/simulate")))
+        if sum(served) >= 20:
+            break
+        time.sleep(0.1)
     check(all(n > 0 for n in served) and sum(served) == 20, "the batch was spread over both daemons %s" % served)
     direct = [post(ports[0], "/api/v1/simulate", s)[1] for s in specs]
     for a, b in zip(through, direct):
