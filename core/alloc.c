@@ -504,6 +504,21 @@ static double regen_fade(const alloc_vehicle *v, double speed)
     return (speed - v->regen_min_m_s) / (v->regen_full_m_s - v->regen_min_m_s);
 }
 
+/* Charging power beyond the battery's limit at share m of a braking torque, split r. */
+typedef struct regen_ctx {
+    const alloc_vehicle *v;
+    double speed, tau, r, limit_w;
+} regen_ctx;
+
+static double regen_excess(const void *ctx, double m)
+{
+    const regen_ctx *c = ctx;
+    alloc_result t;
+    if (fill_result(c->v, c->speed, m * c->tau, c->r, &t, NULL) != EV_OK)
+        return HUGE_VAL;
+    return -t.power_elec_w - c->limit_w;
+}
+
 ev_status alloc_split(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
                       double speed, double tau, double lo_extra, alloc_result *out, ev_err *err)
 {
@@ -540,19 +555,13 @@ ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strateg
     double tau = fmax(regen_fade(v, speed) * demand, -b_max);
     ev_status st = alloc_split(v, map, s, speed, tau, r_stab, out, err);
     if (st == EV_OK && -out->power_elec_w > req->charge_power_max_w) {
-        double a = 0.0, b = 1.0; /* the largest share of tau the battery can take */
-        const double r = out->r;
-        for (int it = 0; it < 60; it++) {
-            const double m = 0.5 * (a + b);
-            alloc_result t;
-            if (fill_result(v, speed, m * tau, r, &t, NULL) == EV_OK &&
-                -t.power_elec_w <= req->charge_power_max_w)
-                a = m;
-            else
-                b = m;
-        }
+        /* the largest share of tau the battery can take, at the same split */
+        regen_ctx rc = {v, speed, tau, out->r, req->charge_power_max_w};
+        const double a = ev_feasible_max(regen_excess, &rc, 0.0, 1.0,
+                                         -out->power_elec_w - req->charge_power_max_w, 1e-15,
+                                         1e-9 * fabs(req->charge_power_max_w));
         tau *= a;
-        st = fill_result(v, speed, tau, r, out, err);
+        st = fill_result(v, speed, tau, out->r, out, err);
         out->regen_limited = true;
     }
     out->friction_nm = demand - out->delivered_nm;

@@ -1,5 +1,5 @@
 /*
- * ev_num.c - golden-section minimisation and bisection.
+ * ev_num.c - golden-section minimisation, bisection and the Illinois method.
  * Thread-safety: pure.
  */
 #include "ev_num.h"
@@ -43,4 +43,36 @@ double ev_bisect(ev_scalar_fn f, const void *ctx, double a, double b, double tol
         }
     }
     return 0.5 * (a + b);
+}
+
+double ev_feasible_max(ev_scalar_fn f, const void *ctx, double a, double b, double fb,
+                       double xtol, double ftol)
+{
+    double fa = f(ctx, a);
+    if (!(fa <= 0.0))
+        return a;
+    double ga = fa, gb = fb > 0.0 ? fb : HUGE_VAL; /* the values the secant uses: halved when an end sticks */
+    int last = 0;            /* which end moved last: -1 a, +1 b */
+    for (int it = 0; it < 99 && b - a > xtol && fa < -ftol; it++) {
+        double m = isfinite(gb) ? a - ga * (b - a) / (gb - ga) : 0.5 * (a + b);
+        if (!(m > a && m < b))
+            m = 0.5 * (a + b);
+        const double fm = f(ctx, m);
+        if (fm <= 0.0) {
+            a = m;
+            fa = ga = fm;
+            if (last == -1)
+                gb *= 0.5;
+            last = -1;
+        } else {
+            b = m;
+            gb = fm; /* +inf or NaN (infeasible) bisects next */
+            if (isnan(gb))
+                gb = HUGE_VAL;
+            if (last == 1)
+                ga *= 0.5;
+            last = 1;
+        }
+    }
+    return a;
 }

@@ -1,6 +1,7 @@
 /*
  * ev_num.h - the few numerical routines the core shares: golden-section minimisation of a
- * unimodal function and bisection of a bracketed root.
+ * unimodal function, bisection of a bracketed root, and the largest feasible point of a
+ * monotone constraint.
  * Thread-safety: pure.
  */
 #ifndef EV_NUM_H
@@ -15,5 +16,12 @@ double ev_golden_min(ev_scalar_fn f, const void *ctx, double a, double b, double
 /* Root of f on [a, b] where f(a) and f(b) differ in sign, by bisection to a bracket of tol
  * (at most 200 steps); returns its midpoint. */
 double ev_bisect(ev_scalar_fn f, const void *ctx, double a, double b, double tol);
+
+/* Largest x in [a, b] with f(x) <= 0, for f increasing with f(a) <= 0 < f(b) = fb (the
+ * caller's value, may be +inf; f may also answer +inf or NaN where x is infeasible), by the Illinois variant of regula falsi with bisection as fallback: stops when the
+ * bracket is narrower than xtol or f(x) >= -ftol, at most 100 evaluations. Returns the last
+ * point found with f <= 0, so the answer is always feasible; a if f(a) > 0. */
+double ev_feasible_max(ev_scalar_fn f, const void *ctx, double a, double b, double fb,
+                       double xtol, double ftol);
 
 #endif

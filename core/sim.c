@@ -5,6 +5,8 @@
  */
 #include "sim.h"
 
+#include "ev_num.h"
+
 #include <math.h>
 #include <string.h>
 
@@ -44,6 +46,28 @@ static double v_max_of(const alloc_vehicle *a)
     return v;
 }
 
+/* Battery excess of a traction side torque, for ev_feasible_max; keeps the feasible result. */
+typedef struct traction_ctx {
+    sim_ctx *c;
+    double v, p_dis, best_nm;
+    alloc_result best;
+} traction_ctx;
+
+static double traction_excess(const void *ctx, double tau)
+{
+    traction_ctx *t = (traction_ctx *)ctx; /* the caller's scratch: it records the best split */
+    alloc_result r;
+    const alloc_request q = {t->v, tau, 0.0, HUGE_VAL};
+    if (alloc_side(t->c->cfg->alloc, t->c->cfg->map, t->c->strategy, &q, &r, NULL) != EV_OK)
+        return HUGE_VAL;
+    const double excess = 2.0 * r.power_elec_w + t->c->cfg->aux_power_w - t->p_dis;
+    if (excess <= 0.0 && tau >= t->best_nm) {
+        t->best_nm = tau;
+        t->best = r;
+    }
+    return excess;
+}
+
 /* Allocate a side torque and hold traction within the battery's discharge power. */
 static ev_status allocate(sim_ctx *c, double v, double tau, double p_dis, double p_chg,
                           alloc_result *r, ev_err *err)
@@ -53,19 +77,17 @@ static ev_status allocate(sim_ctx *c, double v, double tau, double p_dis, double
     ev_status st = alloc_side(c->cfg->alloc, c->cfg->map, c->strategy, &req, r, err);
     if (st != EV_OK || tau <= 0.0 || 2.0 * r->power_elec_w + aux <= p_dis)
         return st;
-    double lo = 0.0, hi = r->delivered_nm; /* the largest traction the battery allows */
-    for (int it = 0; it < 50 && hi - lo > 1e-9 * (1.0 + hi); it++) {
-        const double m = 0.5 * (lo + hi);
-        alloc_result t;
-        const alloc_request q = {v, m, 0.0, HUGE_VAL};
-        if (alloc_side(c->cfg->alloc, c->cfg->map, c->strategy, &q, &t, NULL) == EV_OK &&
-            2.0 * t.power_elec_w + aux <= p_dis)
-            lo = m;
-        else
-            hi = m;
+    /* the largest traction the battery allows (each trial is a full allocation, OPT's too) */
+    const double hi = r->delivered_nm, excess = 2.0 * r->power_elec_w + aux - p_dis;
+    traction_ctx t = {.c = c, .v = v, .p_dis = p_dis, .best_nm = -1.0};
+    const double lo = ev_feasible_max(traction_excess, &t, 0.0, hi, excess, 1e-9 * (1.0 + hi),
+                                      1e-9 * fabs(p_dis));
+    if (t.best_nm == lo) {
+        *r = t.best;
+    } else { /* nothing feasible, not even idling: zero traction */
+        const alloc_request q = {v, lo, 0.0, HUGE_VAL};
+        st = alloc_side(c->cfg->alloc, c->cfg->map, c->strategy, &q, r, err);
     }
-    const alloc_request q = {v, lo, 0.0, HUGE_VAL};
-    st = alloc_side(c->cfg->alloc, c->cfg->map, c->strategy, &q, r, err);
     r->capped = true;
     return st;
 }

@@ -182,7 +182,8 @@ static void braking_respects_stability_envelopes_battery_and_fade(void)
         CHECK(r.power_elec_w < 0.0);
         const alloc_request lim = {20.0, -1500.0, decel, 5000.0};
         CHECK(alloc_side(&v, m, (alloc_strategy)s, &lim, &r, NULL) == EV_OK);
-        CHECK(r.regen_limited && -r.power_elec_w <= 5000.0 * (1 + 1e-9));
+        CHECK(r.regen_limited && -r.power_elec_w <= 5000.0); /* within, and close to, the limit */
+        CHECK(-r.power_elec_w >= 5000.0 * (1 - 1e-8));
         CHECK(-r.power_elec_w > 4900.0 && r.friction_nm < 0.0);
     }
     alloc_result r;

@@ -16,6 +16,25 @@ static double cubic(const void *ctx, double x)
     return x * x * x - *k;
 }
 
+typedef struct counted {
+    double k;
+    int calls;
+} counted;
+
+static double cubic_counted(const void *ctx, double x)
+{
+    counted *c = (counted *)ctx; /* the test's own context: counting is its only state */
+    c->calls++;
+    return x * x * x - c->k;
+}
+
+/* x - 2 below 1.5 and infeasible (+inf) above: the answer is the edge of the feasible set */
+static double cliff(const void *ctx, double x)
+{
+    (void)ctx;
+    return x > 1.5 ? HUGE_VAL : x - 2.0;
+}
+
 int main(void)
 {
     /* a minimum is only located to about sqrt(machine epsilon) relative: f is flat there */
@@ -24,5 +43,20 @@ int main(void)
     const double two = 2.0;
     CHECK_NEAR_REL(ev_bisect(cubic, &two, 0.0, 3.0, 1e-14), cbrt(2.0), 1e-13);
     CHECK_NEAR_REL(ev_bisect(cubic, &two, 3.0, 0.0, 1e-14), cbrt(2.0), 1e-13); /* either order */
+
+    /* feasible maximum of x^3 - 2 on [0, 3]: cbrt(2) from below, f(3) = 25 given */
+    counted c = {2.0, 0};
+    const double x = ev_feasible_max(cubic_counted, &c, 0.0, 3.0, 25.0, 1e-14, 1e-12);
+    CHECK(x <= cbrt(2.0));
+    CHECK(x * x * x - 2.0 >= -1e-12 || cbrt(2.0) - x <= 1e-14);
+    CHECK_NEAR_REL(x, cbrt(2.0), 1e-12);
+    CHECK(c.calls <= 15); /* Illinois converges superlinearly; bisection would need ~48 */
+    /* an infeasible b (+inf) falls back to bisection and still ends feasible */
+    const double e = ev_feasible_max(cliff, NULL, 0.0, 3.0, HUGE_VAL, 1e-12, 0.0);
+    CHECK(e <= 1.5);
+    CHECK_NEAR_ABS(e, 1.5, 1e-12);
+    /* f(a) > 0: nothing is feasible, a comes back */
+    counted hi = {-1.0, 0};
+    CHECK_NEAR_ABS(ev_feasible_max(cubic_counted, &hi, 0.0, 3.0, 28.0, 1e-12, 0.0), 0.0, 0.0);
     return CHECK_DONE();
 }

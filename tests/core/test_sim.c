@@ -165,6 +165,29 @@ static void regen_is_capped_by_the_charge_current_limit(void)
     car_free(&c);
 }
 
+static void traction_is_capped_by_the_discharge_current_limit(void)
+{
+    car c;
+    car_init(&c, 200, 80000);
+    c.bat.max_discharge_current_a = 100.0; /* about 38 kW: US06 asks for more */
+    const cyc_trace *u = cyc_builtin_find("us06");
+    double *cur = calloc(u->n, sizeof *cur);
+    for (int s = ALLOC_ED; s <= ALLOC_OPT; s++) {
+        sim_trace t = {.current_a = cur};
+        sim_result r;
+        CHECK(sim_run(&c.cfg, u, (alloc_strategy)s, &r, &t, NULL) == EV_OK);
+        double most = 0.0;
+        for (size_t k = 0; k < u->n; k++)
+            most = fmax(most, cur[k]);
+        CHECK(most <= 100.0 * (1 + 1e-9)); /* never beyond the limit */
+        CHECK(most >= 100.0 * (1 - 1e-6)); /* and the largest traction that keeps to it */
+        CHECK(r.unmet_j > 0.0);
+        CHECK(fabs(r.residual) < 1e-12);
+    }
+    free(cur);
+    car_free(&c);
+}
+
 static void forward_model_follows_the_cycle_and_agrees_with_backward(void)
 {
     car c;
@@ -235,6 +258,7 @@ int main(void)
     an_underpowered_car_misses_the_trace_without_nan();
     a_full_battery_takes_no_regen_and_says_so();
     regen_is_capped_by_the_charge_current_limit();
+    traction_is_capped_by_the_discharge_current_limit();
     forward_model_follows_the_cycle_and_agrees_with_backward();
     return CHECK_DONE();
 }
