@@ -119,11 +119,22 @@ add_test(NAME browser.dashboard COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURC
   $<TARGET_FILE:evtorqued> ${CMAKE_CURRENT_SOURCE_DIR})
 set_tests_properties(browser.dashboard PROPERTIES TIMEOUT 600 RUN_SERIAL ON)
 
+# Time bounds in the daemon and browser tests (a hostile request answered within 2 s, a page
+# drawn within 60 s) are for a normal build; ThreadSanitizer runs the code 5-15 times slower.
+if(EVTORQUE_SANITIZE MATCHES "thread")
+  set_tests_properties(api.daemon api.faults api.packaging browser.dashboard cli.contract
+    PROPERTIES ENVIRONMENT EVTORQUE_TEST_SLOWDOWN=10 TIMEOUT 3000)
+endif()
+
 # Fuzz targets: replayed over their corpora in every test build; fuzzed by `make fuzz`
 # (clang, -DEVTORQUE_FUZZ=ON: libFuzzer with ASan and UBSan).
 option(EVTORQUE_FUZZ "build the libFuzzer targets (clang)" OFF)
 if(EVTORQUE_FUZZ) # coverage feedback from every library, not only the target file
   target_compile_options(ev_flags INTERFACE -fsanitize=fuzzer-no-link)
+  # 20,000 steps per simulation instead of 2,000,000: a mutated long cycle is refused at once
+  # instead of costing seconds, so the fuzzer's time goes to new paths. Long simulations are
+  # replayed at the normal cap by the test builds (tests/fuzz/corpus/routes/regress-*).
+  target_compile_definitions(evapi PRIVATE API_SIM_STEPS_MAX=20000)
 endif()
 foreach(f spec cycle_csv routes)
   set(lib evapi)

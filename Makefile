@@ -41,8 +41,8 @@ test-sanitize: deps dashboard
 	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
 	    ctest --test-dir $(SAN_BUILD) --output-on-failure -j$(JOBS)
 
-# ThreadSanitizer over the whole suite, and valgrind memcheck over the core tests (not yet
-# part of `make test`: see docs/reliability.md).
+# ThreadSanitizer over the whole suite (one test at a time, time bounds widened by CMake), and
+# valgrind memcheck over the core tests; CI runs both after `make test` (.ci/run).
 TSAN_BUILD ?= build-tsan
 test-tsan: deps dashboard
 	cmake -S . -B $(TSAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DEVTORQUE_WERROR=ON \
@@ -52,6 +52,7 @@ test-tsan: deps dashboard
 
 CORE_TESTS = num veh perf cyc gbx inv bat mot dt alloc sim
 test-valgrind: build
+	@sh tools/deps.sh valgrind
 	for t in $(CORE_TESTS); do \
 	    valgrind -q --error-exitcode=9 --leak-check=full $(BUILD)/test_$$t > /dev/null || exit 1; \
 	done

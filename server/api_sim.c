@@ -16,7 +16,9 @@
 #include "version.h"
 
 #define WH(j) ((j) / 3600.0)
+#ifndef API_SIM_STEPS_MAX /* the fuzz build lowers it: see CMakeLists.txt */
 #define API_SIM_STEPS_MAX 2000000 /* steps in one simulation (forward model at 0.01 s: 5.5 h) */
+#endif
 #define API_SIM_TRACE_MAX 200000  /* steps whose traces a result may carry */
 
 typedef struct sim_setup {

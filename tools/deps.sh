@@ -1,8 +1,9 @@
 #!/bin/sh
 # deps.sh - make sure the Debian packages evtorque builds and tests with are installed.
 # As root it installs what is missing; otherwise it prints the exact apt-get line and fails.
+# Usage: deps.sh [EXTRA_PACKAGE...]  (e.g. valgrind for make test-valgrind)
 set -eu
-PACKAGES="gcc make cmake pkg-config libcjson-dev nettle-dev libmicrohttpd-dev libsqlite3-dev python3 python3-yaml nginx-light chromium"
+PACKAGES="gcc make cmake pkg-config libcjson-dev nettle-dev libmicrohttpd-dev libsqlite3-dev python3 python3-yaml nginx-light chromium $*"
 # Node.js and npm for the dashboard's Plotly and the browser tests, unless already installed.
 command -v node >/dev/null 2>&1 || PACKAGES="$PACKAGES nodejs"
 command -v npm >/dev/null 2>&1 || PACKAGES="$PACKAGES npm"

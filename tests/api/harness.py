@@ -1,8 +1,13 @@
 """Shared by the Python tests in this folder: a counting check, a free loopback port and the
 summary line with the exit status. Import it from a test run as a script (its folder is on
-sys.path): from harness import check, free_port, finish"""
+sys.path): from harness import check, free_port, finish, SLOWDOWN"""
+import os
 import socket
 import sys
+
+# How much slower than a normal build the code under test runs (CMake sets 10 for
+# ThreadSanitizer); time bounds in the tests are multiplied by it.
+SLOWDOWN = float(os.environ.get("EVTORQUE_TEST_SLOWDOWN", "1"))
 
 counts = {"passed": 0, "failed": 0}
 

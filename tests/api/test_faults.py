@@ -8,7 +8,7 @@ daemon keeps computing without caching and says so in health and metrics.
 Usage: test_faults.py EVTORQUED PROJECT_ROOT"""
 import http.client, json, os, re, shutil, signal, socket, sqlite3, subprocess, sys, tempfile, threading, time
 
-from harness import check, finish, free_port
+from harness import SLOWDOWN, check, finish, free_port
 
 EVD, ROOT = sys.argv[1], sys.argv[2]
 tmp = tempfile.mkdtemp()
@@ -47,7 +47,7 @@ class Daemon:
 
 
 def healthy(d):
-    st, h = d.req("GET", "/api/v1/health", timeout=5)
+    st, h = d.req("GET", "/api/v1/health", timeout=5 * SLOWDOWN)
     return st == 200
 
 
@@ -70,7 +70,7 @@ for _ in range(20):
     s.sendall(b"POST /api/v1/simulate HTTP/1.1\r\nHost: x\r\n")
     slow.append(s)
 t0 = time.monotonic()
-check(healthy(d) and time.monotonic() - t0 < 2, "slowloris connections do not block others")
+check(healthy(d) and time.monotonic() - t0 < 2 * SLOWDOWN, "slowloris connections do not block others")
 for s in slow:
     s.sendall(b"X-Slow: 1\r\n")
 check(healthy(d), "still answering while slow headers trickle in")
@@ -151,7 +151,7 @@ t0 = time.monotonic()
 before = rss_kb(d.p.pid)
 st, b = d.req("POST", "/api/v1/maps", spec)
 check(error_names(st, b, (422,), "speed_rpm"), "a 10^7-cell table is refused naming its axis: %s" % (b,))
-check(rss_kb(d.p.pid) - before < 32 * 1024 and time.monotonic() - t0 < 5, "and costs bounded memory and time")
+check(rss_kb(d.p.pid) - before < 32 * 1024 and time.monotonic() - t0 < 5 * SLOWDOWN, "and costs bounded memory and time")
 check(healthy(d), "healthy after the hostile requests")
 d.kill(signal.SIGTERM)
 
@@ -230,7 +230,7 @@ for t in threads:
     t.start()
 for t in threads:
     t.join(timeout=60)
-check(len(answers) == 2 and all(st == 504 and b["error"]["code"] == "timeout" and el < 2 for st, b, el in answers),
+check(len(answers) == 2 and all(st == 504 and b["error"]["code"] == "timeout" and el < 2 * SLOWDOWN for st, b, el in answers),
       "a running and a queued request past a 0.2 s budget get 504 in time: %s" % [(a[0], round(a[2], 2)) for a in answers])
 check(healthy(d), "health answers while the abandoned work finishes")
 for _ in range(200):  # the worker comes back once the abandoned sweep ends

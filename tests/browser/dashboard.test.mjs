@@ -18,6 +18,8 @@ const { chromium } = require("playwright-core");
 const artifacts = path.join(root, "test-artifacts");
 fs.mkdirSync(artifacts, { recursive: true });
 let passed = 0, failed = 0;
+// Time limits are for a normal build; CMake sets EVTORQUE_TEST_SLOWDOWN=10 under ThreadSanitizer.
+const SLOW = Number(process.env.EVTORQUE_TEST_SLOWDOWN || "1");
 const check = (cond, what) => { if (cond) passed++; else { failed++; console.log("FAILED:", what); } };
 
 const port = await new Promise((ok) => { const s = net.createServer(); s.listen(0, "127.0.0.1", () => { const p = s.address().port; s.close(() => ok(p)); }); });
@@ -25,7 +27,7 @@ const tmp = fs.mkdtempSync(path.join(os.tmpdir(), "evt-dash-"));
 const daemon = spawn(evtorqued, ["--bind", "127.0.0.1", "--port", String(port), "--db", path.join(tmp, "db"),
   "--static", path.join(root, "static")], { stdio: ["ignore", "ignore", "ignore"] });
 const base = `http://127.0.0.1:${port}`;
-for (let i = 0; i < 100; i++) {
+for (let i = 0; i < 100 * SLOW; i++) {
   try { if ((await fetch(base + "/api/v1/health")).ok) break; } catch (e) { await new Promise((r) => setTimeout(r, 100)); }
 }
 const browser = await chromium.launch({ executablePath: "/usr/bin/chromium", headless: true,
@@ -33,12 +35,13 @@ const browser = await chromium.launch({ executablePath: "/usr/bin/chromium", hea
     "--disable-component-update", "--disable-sync"] });
 try {
   const context = await browser.newContext({ acceptDownloads: true, viewport: { width: 1300, height: 1000 } });
+  context.setDefaultTimeout(30000 * SLOW);
   const page = await context.newPage();
   const errors = [];
   page.on("pageerror", (e) => errors.push(String(e)));
   page.on("request", (r) => { if (!r.url().startsWith(base) && !r.url().startsWith("blob:") && !r.url().startsWith("data:")) errors.push("outside request " + r.url()); });
   await page.goto(base + "/");
-  await page.waitForSelector("#energy tr[data-strategy='OPT']", { timeout: 60000 });
+  await page.waitForSelector("#energy tr[data-strategy='OPT']", { timeout: 60000 * SLOW });
   // every results chart has data
   const counts = await page.evaluate(() => ["plot-losses", "plot-sankey", "plot-speed", "plot-torque", "plot-battery"]
     .map((id) => (document.getElementById(id)._fullData || []).filter((t) => (t.x && t.x.length) || t.type === "sankey").length));
@@ -79,7 +82,7 @@ try {
   await page.fill("input[data-path='/vehicle/mass_kg']", "2250");
   await page.dispatchEvent("input[data-path='/vehicle/mass_kg']", "change");
   await page.click("#run");
-  await page.waitForFunction(() => (document.getElementById("plot-speed")._fullData || []).length === 2, null, { timeout: 60000 });
+  await page.waitForFunction(() => (document.getElementById("plot-speed")._fullData || []).length === 2, null, { timeout: 60000 * SLOW });
   check((await page.evaluate(() => document.getElementById("plot-speed").layout.title.text)).includes("tracking error"), "forward model shows its tracking error");
   await page.uncheck("#forward");
   // the URL keeps the spec; a reload restores it
@@ -91,13 +94,13 @@ try {
   check(url.includes("#spec="), "the URL carries the spec");
   const page2 = await context.newPage();
   await page2.goto(url);
-  await page2.waitForSelector("#energy tr[data-strategy='OPT']", { timeout: 60000 });
+  await page2.waitForSelector("#energy tr[data-strategy='OPT']", { timeout: 60000 * SLOW });
   check(await page2.inputValue("input[data-path='/vehicle/mass_kg']") === "2400", "a shared link restores the spec");
   const mass = await page2.evaluate(() => document.querySelector("#energy tr[data-strategy='ED'] td:nth-child(2)").textContent);
   check(Number(mass) > Number(shown.ED[1]), "a heavier car uses more energy (" + mass + " > " + shown.ED[1] + ")");
   // the maps tab: the I-CA heatmap with tau_sw, the efficiency map with operating points, idle loss
   await page2.click("[data-tab=maps]");
-  await page2.waitForFunction(() => ["plot-map", "plot-efficiency", "plot-idle"].every((id) => (document.getElementById(id)._fullData || []).length > 0), null, { timeout: 60000 });
+  await page2.waitForFunction(() => ["plot-map", "plot-efficiency", "plot-idle"].every((id) => (document.getElementById(id)._fullData || []).length > 0), null, { timeout: 60000 * SLOW });
   const mapTraces = await page2.evaluate(() => document.getElementById("plot-map")._fullData.map((t) => t.type));
   check(mapTraces.includes("heatmap") && mapTraces.includes("scatter"), "map heatmap with the switching torque");
   const eff = await page2.evaluate(() => document.getElementById("plot-efficiency")._fullData.length);
@@ -109,20 +112,20 @@ try {
   // sizing through the daemon, and a job with progress
   await page2.click("[data-tab=sizing]");
   await page2.click("#size");
-  await page2.waitForSelector("#size-table tr:nth-child(2)", { timeout: 60000 });
+  await page2.waitForSelector("#size-table tr:nth-child(2)", { timeout: 60000 * SLOW });
   check((await page2.textContent("#size-table")).includes("binding"), "sizing result shown");
   await page2.click("#sweep");
-  await page2.waitForFunction(() => document.getElementById("job-status").textContent.includes("done"), null, { timeout: 120000 });
+  await page2.waitForFunction(() => document.getElementById("job-status").textContent.includes("done"), null, { timeout: 120000 * SLOW });
   check(await page2.evaluate(() => (document.getElementById("plot-jobs")._fullData || []).length === 1), "job results plotted");
   await page2.click("#pareto");
-  await page2.waitForFunction(() => (document.getElementById("plot-pareto")._fullData || []).length === 2, null, { timeout: 120000 });
+  await page2.waitForFunction(() => (document.getElementById("plot-pareto")._fullData || []).length === 2, null, { timeout: 120000 * SLOW });
   const front = await page2.evaluate(() => document.getElementById("plot-pareto")._fullData[1].x.length);
   check(front >= 1, "the sweep's Pareto front is drawn (" + front + " points)");
   await page2.screenshot({ path: path.join(artifacts, "sizing.png"), fullPage: true });
   // compare two specs
   await page2.click("[data-tab=compare]");
   await page2.click("#compare");
-  await page2.waitForFunction(() => (document.getElementById("plot-compare")._fullData || []).length === 2, null, { timeout: 60000 });
+  await page2.waitForFunction(() => (document.getElementById("plot-compare")._fullData || []).length === 2, null, { timeout: 60000 * SLOW });
   check(true, "compare two specs");
   // a narrow window: no sideways scrolling
   await page2.setViewportSize({ width: 400, height: 900 });
