@@ -74,17 +74,22 @@ run: build
 schema: build
 	sh tools/schemas.sh $(BUILD)/evtorque
 
-# libFuzzer on each target for FUZZ_SECONDS (new inputs go to a scratch corpus; copy any crash
-# into tests/fuzz/corpus/NAME/ to keep it as a regression test).
+# libFuzzer on each target of FUZZ_TARGETS for FUZZ_SECONDS (0: no time limit) or FUZZ_RUNS
+# executions (-1: no limit), whichever comes first; new inputs go to a scratch corpus (copy a
+# crash into tests/fuzz/corpus/NAME/ to keep it as a regression test). The 10-million runs of
+# docs/reliability.md: make fuzz FUZZ_SECONDS=0 FUZZ_RUNS=10000000
 FUZZ_BUILD   ?= build-fuzz
 FUZZ_SECONDS ?= 60
+FUZZ_RUNS    ?= -1
+FUZZ_TARGETS ?= spec cycle_csv routes
 fuzz: deps
 	CC=clang cmake -S . -B $(FUZZ_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DEVTORQUE_WERROR=OFF \
 	    -DEVTORQUE_FUZZ=ON -DEVTORQUE_SANITIZE=address,undefined
-	cmake --build $(FUZZ_BUILD) -j$(JOBS) --target fuzz_spec fuzz_cycle_csv fuzz_routes
-	for f in spec cycle_csv routes; do \
+	cmake --build $(FUZZ_BUILD) -j$(JOBS) --target $(addprefix fuzz_,$(FUZZ_TARGETS))
+	for f in $(FUZZ_TARGETS); do \
 	    mkdir -p $(FUZZ_BUILD)/corpus-$$f && \
-	    $(FUZZ_BUILD)/fuzz_$$f -max_total_time=$(FUZZ_SECONDS) -max_len=65536 -timeout=30 -rss_limit_mb=2048 \
+	    $(FUZZ_BUILD)/fuzz_$$f -max_total_time=$(FUZZ_SECONDS) -runs=$(FUZZ_RUNS) -max_len=65536 \
+	        -timeout=30 -rss_limit_mb=2048 -print_final_stats=1 \
 	        -artifact_prefix=$(FUZZ_BUILD)/crash-$$f- $(FUZZ_BUILD)/corpus-$$f tests/fuzz/corpus/$$f || exit 1; \
 	done
 
