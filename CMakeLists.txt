@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.20)
 project(evtorque VERSION 0.1.0 LANGUAGES C)
 
-set(EVTORQUE_MODEL_VERSION "1" CACHE STRING "version of the physical model; part of cache keys")
+set(EVTORQUE_MODEL_VERSION "2") # version of the physical model and its numerics; part of cache keys
 option(EVTORQUE_WERROR "treat warnings as errors" ON)
 set(EVTORQUE_SANITIZE "" CACHE STRING "comma-separated sanitizers, e.g. address,undefined")
 
@@ -131,10 +131,11 @@ endif()
 option(EVTORQUE_FUZZ "build the libFuzzer targets (clang)" OFF)
 if(EVTORQUE_FUZZ) # coverage feedback from every library, not only the target file
   target_compile_options(ev_flags INTERFACE -fsanitize=fuzzer-no-link)
-  # 20,000 steps per simulation instead of 2,000,000: a mutated long cycle is refused at once
-  # instead of costing seconds, so the fuzzer's time goes to new paths. Long simulations are
-  # replayed at the normal cap by the test builds (tests/fuzz/corpus/routes/regress-*).
-  target_compile_definitions(evapi PRIVATE API_SIM_STEPS_MAX=20000)
+  # 200 steps per simulation instead of 2,000,000: a standard or long cycle is refused at once
+  # (422) instead of costing up to seconds of OPT under the coverage instrumentation, so the
+  # fuzzer's time goes to new paths; short user cycles still run every strategy. Full cycles
+  # are replayed at the normal cap by the test builds (the corpus, regress-* included).
+  target_compile_definitions(evapi PRIVATE API_SIM_STEPS_MAX=200)
 endif()
 foreach(f spec cycle_csv routes)
   set(lib evapi)

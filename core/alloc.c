@@ -141,7 +141,8 @@ static void consider(const r_ctx *c, double r, double *best_r, double *best_l)
     }
 }
 
-/* Global minimum on [lo, hi]: scan, keep ED and SA, refine around the best scan point. */
+/* Global minimum on [lo, hi]: scan, keep ED and SA, refine around the best scan point by
+ * Brent's method (the loss is smooth in r there, so parabolic steps converge in a few). */
 static double minimise(const r_ctx *c, double lo, double hi, double *loss_out)
 {
     double best_r = lo, best_l = HUGE_VAL;
@@ -160,7 +161,12 @@ static double minimise(const r_ctx *c, double lo, double hi, double *loss_out)
     }
     const double a = lo + (hi - lo) * (best_k > 0 ? best_k - 1 : 0) / SCAN_N;
     const double b = lo + (hi - lo) * (best_k < SCAN_N ? best_k + 1 : SCAN_N) / SCAN_N;
-    consider(c, ev_golden_min(loss_fn, c, a, b, R_TOL), &best_r, &best_l);
+    double l_refined;
+    const double r_refined = ev_brent_min(loss_fn, c, a, b, R_TOL, &l_refined);
+    if (l_refined < best_l) {
+        best_l = l_refined;
+        best_r = r_refined;
+    }
     if (0.5 >= lo && 0.5 <= hi)
         consider(c, 0.5, &best_r, &best_l);
     *loss_out = best_l;
@@ -175,8 +181,13 @@ ev_status alloc_optimum(const alloc_vehicle *v, double speed_m_s, double tau_nm,
         return ev_err_set(err, EV_ERANGE, "tau_nm", "side torque %.1f N m at %.2f m/s exceeds "
                           "the drivetrains", tau_nm, speed_m_s);
     const r_ctx c = {v, speed_m_s, tau_nm};
-    double l;
-    const double r = minimise(&c, lo, hi, &l);
+    double l, r;
+    if (tau_nm == 0.0) { /* both drivetrains idle whatever r is: the lowest feasible r */
+        r = lo;
+        l = loss_at(&c, r);
+    } else {
+        r = minimise(&c, lo, hi, &l);
+    }
     *r_out = r;
     if (loss_w_out)
         *loss_w_out = l;

@@ -1,10 +1,11 @@
 /*
- * ev_num.c - golden-section minimisation, bisection and the Illinois method.
+ * ev_num.c - golden-section and Brent minimisation, bisection and the Illinois method.
  * Thread-safety: pure.
  */
 #include "ev_num.h"
 
 #include <math.h>
+#include <stdbool.h>
 
 #define GOLDEN 0.6180339887498949
 
@@ -28,6 +29,76 @@ double ev_golden_min(ev_scalar_fn f, const void *ctx, double a, double b, double
         }
     }
     return 0.5 * (a + b);
+}
+
+double ev_brent_min(ev_scalar_fn f, const void *ctx, double a, double b, double tol,
+                    double *f_out)
+{
+    const double c = 1.0 - GOLDEN; /* (3 - sqrt 5) / 2 */
+    double x = a + c * (b - a), w = x, v = x;
+    double fx = f(ctx, x), fw = fx, fv = fx;
+    double d = 0.0, e = 0.0; /* this step and the one before the last */
+    for (int it = 1; it < 100; it++) {
+        const double m = 0.5 * (a + b);
+        const double tol1 = 1.5e-8 * fabs(x) + tol / 3.0, tol2 = 2.0 * tol1;
+        if (fabs(x - m) <= tol2 - 0.5 * (b - a))
+            break;
+        bool golden = true;
+        if (fabs(e) > tol1) { /* a parabola through x, w and v */
+            const double r = (x - w) * (fx - fv);
+            double q = (x - v) * (fx - fw);
+            double p = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if (q > 0.0)
+                p = -p;
+            else
+                q = -q;
+            const double e_old = e;
+            e = d;
+            if (fabs(p) < fabs(0.5 * q * e_old) && p > q * (a - x) && p < q * (b - x)) {
+                d = p / q; /* its minimum is inside and the step shrinks: take it */
+                const double u = x + d;
+                if (u - a < tol2 || b - u < tol2)
+                    d = x < m ? tol1 : -tol1;
+                golden = false;
+            }
+        }
+        if (golden) {
+            e = (x < m ? b : a) - x;
+            d = c * e;
+        }
+        const double u = x + (fabs(d) >= tol1 ? d : (d > 0.0 ? tol1 : -tol1));
+        const double fu = f(ctx, u);
+        if (fu <= fx) {
+            if (u < x)
+                b = x;
+            else
+                a = x;
+            v = w;
+            fv = fw;
+            w = x;
+            fw = fx;
+            x = u;
+            fx = fu;
+        } else {
+            if (u < x)
+                a = u;
+            else
+                b = u;
+            if (fu <= fw || w == x) {
+                v = w;
+                fv = fw;
+                w = u;
+                fw = fu;
+            } else if (fu <= fv || v == x || v == w) {
+                v = u;
+                fv = fu;
+            }
+        }
+    }
+    if (f_out)
+        *f_out = fx;
+    return x;
 }
 
 double ev_bisect(ev_scalar_fn f, const void *ctx, double a, double b, double tol)

@@ -1,6 +1,6 @@
 /*
- * ev_num.h - the few numerical routines the core shares: golden-section minimisation of a
- * unimodal function, bisection of a bracketed root, and the largest feasible point of a
+ * ev_num.h - the few numerical routines the core shares: golden-section and Brent minimisation
+ * of a unimodal function, bisection of a bracketed root, and the largest feasible point of a
  * monotone constraint.
  * Thread-safety: pure.
  */
@@ -12,6 +12,13 @@ typedef double (*ev_scalar_fn)(const void *ctx, double x);
 /* Minimum of f on [a, b], assumed unimodal there, by golden-section search until the bracket
  * is narrower than tol (at most 200 steps); returns its midpoint. */
 double ev_golden_min(ev_scalar_fn f, const void *ctx, double a, double b, double tol);
+
+/* Minimum of f on [a, b], assumed unimodal there, by Brent's method (parabolic steps through
+ * the three best points, golden-section steps when a parabola is not trusted) until x is
+ * known to within about tol + 1.5e-8 |x| (at most 100 evaluations). Returns the best x
+ * evaluated; its value goes to *f_out when f_out is not NULL. */
+double ev_brent_min(ev_scalar_fn f, const void *ctx, double a, double b, double tol,
+                    double *f_out);
 
 /* Root of f on [a, b] where f(a) and f(b) differ in sign, by bisection to a bracket of tol
  * (at most 200 steps); returns its midpoint. */

@@ -1,6 +1,8 @@
 /*
  * test_num.c - the shared numerical routines against closed forms.
  */
+#include <math.h>
+
 #include "check.h"
 #include "ev_num.h"
 
@@ -8,6 +10,21 @@ static double parabola(const void *ctx, double x)
 {
     (void)ctx;
     return (x - 2.0) * (x - 2.0) + 1.0;
+}
+
+static double parabola_counted(const void *ctx, double x)
+{
+    int *calls = (int *)ctx; /* the test's own counter */
+    (*calls)++;
+    return (x - 2.0) * (x - 2.0) + 1.0;
+}
+
+/* smooth, asymmetric, minimum at x = 1 (x - ln x - 1 has f'(x) = 1 - 1/x) */
+static double log_well(const void *ctx, double x)
+{
+    int *calls = (int *)ctx;
+    (*calls)++;
+    return x - log(x) - 1.0;
 }
 
 static double cubic(const void *ctx, double x)
@@ -40,6 +57,19 @@ int main(void)
     /* a minimum is only located to about sqrt(machine epsilon) relative: f is flat there */
     CHECK_NEAR_ABS(ev_golden_min(parabola, NULL, 0.0, 5.0, 1e-10), 2.0, 3e-8);
     CHECK_NEAR_ABS(ev_golden_min(parabola, NULL, 3.0, 5.0, 1e-10), 3.0, 1e-9); /* at the edge */
+    /* Brent: a parabola is found in one parabolic step; others need a few, far fewer than
+     * golden section's ~50 for the same tolerance */
+    int calls = 0;
+    double fm = 0.0;
+    CHECK_NEAR_ABS(ev_brent_min(parabola_counted, &calls, 0.0, 5.0, 1e-10, &fm), 2.0, 3e-8);
+    CHECK_NEAR_ABS(fm, 1.0, 1e-15);
+    CHECK(calls <= 12);
+    calls = 0;
+    CHECK_NEAR_ABS(ev_brent_min(log_well, &calls, 0.1, 4.0, 1e-9, &fm), 1.0, 1e-7);
+    CHECK(fm >= 0.0 && fm < 1e-14 && calls <= 25);
+    calls = 0; /* the minimum at the edge of the interval */
+    CHECK_NEAR_ABS(ev_brent_min(parabola_counted, &calls, 3.0, 5.0, 1e-10, &fm), 3.0, 1e-7);
+    CHECK(calls <= 100);
     const double two = 2.0;
     CHECK_NEAR_REL(ev_bisect(cubic, &two, 0.0, 3.0, 1e-14), cbrt(2.0), 1e-13);
     CHECK_NEAR_REL(ev_bisect(cubic, &two, 3.0, 0.0, 1e-14), cbrt(2.0), 1e-13); /* either order */
