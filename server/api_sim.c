@@ -153,6 +153,27 @@ static cJSON *drivetrains_json(const sim_result *r, const api_alloc *a)
     return o;
 }
 
+/* Thin the n trace samples in place to the first, each one at least interval_s after the last
+ * kept, and the last; returns how many are kept. interval_s NaN keeps them all. */
+static size_t thin_traces(sim_trace *t, size_t n, double interval_s)
+{
+    if (isnan(interval_s) || n < 3)
+        return n;
+    double *const cols[] = {t->time_s, t->speed_m_s, t->front_nm, t->rear_nm, t->r, t->motor_w,
+                            t->inverter_w, t->gearbox_w, t->battery_w, t->current_a, t->soc};
+    size_t m = 1;
+    double last = t->time_s[0];
+    for (size_t k = 1; k < n; k++) {
+        if (k < n - 1 && t->time_s[k] - last < interval_s * (1.0 - 1e-9))
+            continue;
+        last = t->time_s[k];
+        for (size_t c = 0; c < sizeof cols / sizeof cols[0]; c++)
+            cols[c][m] = cols[c][k];
+        m++;
+    }
+    return m;
+}
+
 static cJSON *traces_json(const sim_trace *t, size_t n)
 {
     cJSON *o = cJSON_CreateObject();
@@ -251,7 +272,8 @@ static int run_one(const api_spec *s, const sim_setup *st, api_strategy k, cJSON
     }
     cJSON *o = result_json(s, st, &r);
     if (buf)
-        cJSON_AddItemToObject(o, "traces", traces_json(&t, n));
+        cJSON_AddItemToObject(o, "traces",
+                              traces_json(&t, thin_traces(&t, n, s->options.trace_interval_s)));
     free(buf);
     cJSON_AddItemToObject(results, api_strategy_name(k), o);
     cJSON_AddNumberToObject(energies, api_strategy_name(k), r.terminal_j);

@@ -870,6 +870,9 @@ static const api_fdesc options_fields[] = {
      .hi = 10.0,
      .desc = "time step, s; smaller than the cycle's sample interval resamples it"},
     BOOL("traces", api_options, traces, 0, "return per-step traces"),
+    NUM_NULL("trace_interval_s", api_options, trace_interval_s, 0.001, 3600.0,
+             "traces: keep the first sample, then each at least this long after the last kept, "
+             "and the last; null: every step"),
     NUM("front_ratio_min", api_options, front_ratio_min, 0.5, 0.0, 1.0,
         "lowest front-to-total torque ratio r"),
     NUM("regen_full_kmh", api_options, regen_full_kmh, 10.0, 0.0, 100.0,

@@ -145,6 +145,7 @@ typedef struct api_options {
     int model; /* 0 quasi-static (backward), 1 forward */
     double dt_s;
     bool traces;
+    double trace_interval_s; /* NaN (null): every step */
     double front_ratio_min;
     double regen_full_kmh, regen_min_kmh;
     struct {

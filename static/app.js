@@ -110,7 +110,9 @@ function requestSpec() {
   const spec = JSON.parse(JSON.stringify(state.spec));
   spec.strategies = selectedStrategies();
   spec.options = Object.assign({}, spec.options, { traces: true });
-  if ($("forward").checked) spec.options.model = "forward";
+  // the forward model steps at 0.01 s: a trace sample a second (the standard cycles' own
+  // sampling) keeps the answer near 1 MB instead of ~150 MB for five strategies
+  if ($("forward").checked) Object.assign(spec.options, { model: "forward", trace_interval_s: 1 });
   return spec;
 }
 

@@ -181,6 +181,22 @@ check(rc == 0 and rows[0].startswith("strategy,battery_energy_wh") and len(rows)
 rc, _, err = run(["simulate", spec_file({"preset": "quad-suv"}), "--strategies", "ED,XX"])
 check(rc == 2 and "/strategies/1" in err, "a bad --strategies names its place")
 
+# thinned traces: the forward model at 0.01 s on a 60 s cycle has 6001 samples; every 1 s keeps
+# 61 (t = 0, 1, ..., 60), each equal to the full trace's sample at the same time
+fw = {"preset": "quad-suv", "cycle": {"time_s": [0, 10, 30, 40, 60], "speed_kmh": [0, 50, 50, 20, 0]},
+      "strategies": ["ICA"], "options": {"model": "forward", "traces": True}}
+full = run_json(["simulate", spec_file(fw)])["results"]["ICA"]["traces"]
+thin = run_json(["simulate", spec_file(dict(fw, options=dict(fw["options"], trace_interval_s=1)))])["results"]["ICA"]["traces"]
+check(len(full["time_s"]) == 6001 and len(thin["time_s"]) == 61, "thinned traces: %d of %d samples" % (len(thin["time_s"]), len(full["time_s"])))
+at = {round(t, 6): i for i, t in enumerate(full["time_s"])}
+check([round(t, 6) for t in thin["time_s"]] == [float(k) for k in range(61)], "a sample every second, the last included")
+check(all(thin[c][j] == full[c][at[round(t, 6)]] for c in full for j, t in enumerate(thin["time_s"])),
+      "each kept sample is the full trace's sample at that time, every column")
+odd = run_json(["simulate", spec_file(dict(fw, options=dict(fw["options"], trace_interval_s=7)))])["results"]["ICA"]["traces"]
+check([round(t, 6) for t in odd["time_s"]] == [0, 7, 14, 21, 28, 35, 42, 49, 56, 60], "every 7 s, then the last sample")
+rc, _, err = run(["simulate", spec_file(dict(fw, options=dict(fw["options"], trace_interval_s=0)))])
+check(rc == 2 and "/options/trace_interval_s" in err, "a zero trace interval is refused by name")
+
 yaw = {"time_s": [0, 10, 20, 30], "speed_kmh": [0, 40, 40, 0], "yaw_moment_nm": [0, 500, -500, 0]}
 tv = run_json(["simulate", spec_file({"preset": "quad-suv", "cycle": yaw, "strategies": ["ED"]})])
 check(tv["spec"]["cycle"]["yaw_moment_nm"] == [0, 500, -500, 0], "yaw moment echoed")
