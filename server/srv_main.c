@@ -4,9 +4,6 @@
  */
 #define _GNU_SOURCE
 #include <limits.h>
-#ifdef __GLIBC__
-#include <malloc.h>
-#endif
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -40,13 +37,6 @@ int main(int argc, char **argv)
     const char *token_file = NULL, *cors = NULL;
     bool allow_remote = false;
     double budget_s = 300.0;
-#ifdef __GLIBC__
-    /* Maps and losses answers of a few hundred KB are built and freed all the time: a fixed
-     * mmap threshold hands each back to the system when freed, where glibc's sliding one would
-     * soon keep them in the heap arenas of the worker threads (RSS creep under a long mixed
-     * load; docs/reliability.md). */
-    mallopt(M_MMAP_THRESHOLD, 128 * 1024);
-#endif
     for (int i = 1; i < argc; i++) {
         const bool has = i + 1 < argc;
         if (!strcmp(argv[i], "--version")) {
