@@ -153,44 +153,52 @@ static cJSON *drivetrains_json(const sim_result *r, const api_alloc *a)
     return o;
 }
 
+/* The trace columns: their names and scales in the answer, in the order of trace_column(). */
+static const struct {
+    const char *name;
+    double scale;
+} TRACE_COLS[] = {{"time_s", 1.0}, {"speed_kmh", 3.6}, {"front_wheel_torque_nm", 1.0},
+                  {"rear_wheel_torque_nm", 1.0}, {"front_ratio", 1.0}, {"motor_loss_w", 1.0},
+                  {"inverter_loss_w", 1.0}, {"gearbox_loss_w", 1.0}, {"battery_loss_w", 1.0},
+                  {"battery_current_a", 1.0}, {"soc", 1.0}};
+enum { N_TRACE_COLS = sizeof TRACE_COLS / sizeof TRACE_COLS[0] };
+
+/* Where column c of a trace is kept. */
+static double **trace_column(sim_trace *t, size_t c)
+{
+    double **const cols[N_TRACE_COLS] = {&t->time_s, &t->speed_m_s, &t->front_nm, &t->rear_nm,
+                                         &t->r, &t->motor_w, &t->inverter_w, &t->gearbox_w,
+                                         &t->battery_w, &t->current_a, &t->soc};
+    return cols[c];
+}
+
 /* Thin the n trace samples in place to the first, each one at least interval_s after the last
  * kept, and the last; returns how many are kept. interval_s NaN keeps them all. */
 static size_t thin_traces(sim_trace *t, size_t n, double interval_s)
 {
     if (isnan(interval_s) || n < 3)
         return n;
-    double *const cols[] = {t->time_s, t->speed_m_s, t->front_nm, t->rear_nm, t->r, t->motor_w,
-                            t->inverter_w, t->gearbox_w, t->battery_w, t->current_a, t->soc};
     size_t m = 1;
     double last = t->time_s[0];
     for (size_t k = 1; k < n; k++) {
         if (k < n - 1 && t->time_s[k] - last < interval_s * (1.0 - 1e-9))
             continue;
         last = t->time_s[k];
-        for (size_t c = 0; c < sizeof cols / sizeof cols[0]; c++)
-            cols[c][m] = cols[c][k];
+        for (size_t c = 0; c < N_TRACE_COLS; c++)
+            (*trace_column(t, c))[m] = (*trace_column(t, c))[k];
         m++;
     }
     return m;
 }
 
-static cJSON *traces_json(const sim_trace *t, size_t n)
+static cJSON *traces_json(sim_trace *t, size_t n)
 {
     cJSON *o = cJSON_CreateObject();
-    const struct {
-        const char *name;
-        const double *v;
-        double scale;
-    } cols[] = {{"time_s", t->time_s, 1.0}, {"speed_kmh", t->speed_m_s, 3.6},
-                {"front_wheel_torque_nm", t->front_nm, 1.0}, {"rear_wheel_torque_nm", t->rear_nm, 1.0},
-                {"front_ratio", t->r, 1.0}, {"motor_loss_w", t->motor_w, 1.0},
-                {"inverter_loss_w", t->inverter_w, 1.0}, {"gearbox_loss_w", t->gearbox_w, 1.0},
-                {"battery_loss_w", t->battery_w, 1.0}, {"battery_current_a", t->current_a, 1.0},
-                {"soc", t->soc, 1.0}};
-    for (size_t c = 0; c < sizeof cols / sizeof cols[0]; c++) {
-        cJSON *a = cJSON_AddArrayToObject(o, cols[c].name);
+    for (size_t c = 0; c < N_TRACE_COLS; c++) {
+        cJSON *a = cJSON_AddArrayToObject(o, TRACE_COLS[c].name);
+        const double *v = *trace_column(t, c);
         for (size_t k = 0; k < n; k++)
-            cJSON_AddItemToArray(a, cJSON_CreateNumber(cols[c].v[k] * cols[c].scale));
+            cJSON_AddItemToArray(a, cJSON_CreateNumber(v[k] * TRACE_COLS[c].scale));
     }
     return o;
 }
@@ -256,13 +264,11 @@ static int run_one(const api_spec *s, const sim_setup *st, api_strategy k, cJSON
     sim_trace t = {0};
     double *buf = NULL;
     if (s->options.traces) {
-        buf = calloc(11 * n, sizeof *buf);
+        buf = calloc(N_TRACE_COLS * n, sizeof *buf);
         if (!buf)
             return api_fail(err, 500, "out_of_memory", "", "out of memory for %zu trace steps", n);
-        double **cols[] = {&t.time_s, &t.speed_m_s, &t.front_nm, &t.rear_nm, &t.r, &t.motor_w,
-                           &t.inverter_w, &t.gearbox_w, &t.battery_w, &t.current_a, &t.soc};
-        for (size_t c = 0; c < 11; c++)
-            *cols[c] = buf + c * n;
+        for (size_t c = 0; c < N_TRACE_COLS; c++)
+            *trace_column(&t, c) = buf + c * n;
     }
     sim_result r;
     ev_err e;

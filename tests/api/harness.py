@@ -1,6 +1,6 @@
 """Shared by the Python tests in this folder: a counting check, a free loopback port and the
 summary line with the exit status. Import it from a test run as a script (its folder is on
-sys.path): from harness import check, free_port, finish, SLOWDOWN"""
+sys.path): from harness import check, free_port, finish, recv_all, SLOWDOWN"""
 import os
 import socket
 import sys
@@ -26,6 +26,21 @@ def free_port():
     p = s.getsockname()[1]
     s.close()
     return p
+
+
+def recv_all(sock):
+    """Everything the peer sends until it closes (or the connection fails); closes sock."""
+    got = b""
+    try:
+        while True:
+            chunk = sock.recv(65536)
+            if not chunk:
+                break
+            got += chunk
+    except OSError:
+        pass
+    sock.close()
+    return got
 
 
 def finish(label=""):

@@ -6,7 +6,7 @@ answered with the right status and a JSON error, jobs surviving a restart, SIGTE
 Usage: test_daemon.py EVTORQUED EVTORQUE PROJECT_ROOT"""
 import http.client, json, os, shutil, signal, socket, sqlite3, subprocess, sys, tempfile, threading, time
 
-from harness import check, finish, free_port
+from harness import check, finish, free_port, recv_all
 
 EVD, EVT, ROOT = sys.argv[1], sys.argv[2], sys.argv[3]
 
@@ -224,16 +224,7 @@ try:
     c.sendall(b"0\r\n\r\n")
 except OSError:
     pass
-got = b""
-try:
-    while True:
-        chunk = c.recv(65536)
-        if not chunk:
-            break
-        got += chunk
-except OSError:
-    pass
-c.close()
+got = recv_all(c)
 check(got.startswith(b"HTTP/1.1 413"), "chunked 1.1 MiB body: 413 (%r)" % got[:30])
 check(d.get("/api/v1/health")[0] == 200, "health after a chunked oversize body")
 check(len(bad) + 2 >= 40, "at least 40 hostile requests (%d)" % (len(bad) + 2))
@@ -244,13 +235,7 @@ check(body["error"]["path"] == "/vehicle/mass_kg", "422 names the path")
 for p in ("/../../../../etc/passwd", "/%2e%2e/%2e%2e/etc/passwd", "/static/../../../etc/passwd", "/..%2f..%2fetc/passwd"):
     c = socket.create_connection(("127.0.0.1", d.port), timeout=10)
     c.sendall(("GET %s HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n" % p).encode())
-    got = b""
-    while True:
-        chunk = c.recv(65536)
-        if not chunk:
-            break
-        got += chunk
-    c.close()
+    got = recv_all(c)
     check(b"root:" not in got and b" 404 " in got.split(b"\r\n")[0], "traversal refused: %s" % p)
 slow = socket.create_connection(("127.0.0.1", d.port), timeout=10)
 slow.sendall(b"POST /api/v1/simulate HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n{")

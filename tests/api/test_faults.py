@@ -8,7 +8,7 @@ daemon keeps computing without caching and says so in health and metrics.
 Usage: test_faults.py EVTORQUED PROJECT_ROOT"""
 import http.client, json, os, re, shutil, signal, socket, sqlite3, subprocess, sys, tempfile, threading, time
 
-from harness import SLOWDOWN, check, finish, free_port
+from harness import SLOWDOWN, check, finish, free_port, recv_all
 
 EVD, ROOT = sys.argv[1], sys.argv[2]
 tmp = tempfile.mkdtemp()
@@ -101,13 +101,7 @@ s.settimeout(10)
 s.sendall(b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\n\r\n"
           b"GET /api/v1/presets/quad-suv HTTP/1.1\r\nHost: x\r\n\r\n"
           b"GET /api/v1/nothing HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
-data = b""
-while True:
-    chunk = s.recv(65536)
-    if not chunk:
-        break
-    data += chunk
-s.close()
+data = recv_all(s)
 statuses = [int(code) for code in re.findall(rb"HTTP/1\.1 (\d{3}) ", data)]
 check(statuses == [200, 200, 404], "pipelined requests answered in order: %s" % statuses)
 
