@@ -12,6 +12,7 @@
 #include "sim.h"
 #include "veh.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
@@ -100,8 +101,11 @@ static double map_build_ms(const char *json, double *lookup_ns, double *sink)
     const long n = 10000000;
     const double v_end = m->speed_m_s[m->n_speed - 1], t_end = m->traction_nm[m->n_torque - 1];
     t0 = now_s();
-    for (long i = 0; i < n; i++)
-        *sink += alloc_map_r(m, v_end * (double)(i % 997) / 997.0, t_end * (double)(i % 1009) / 1009.0);
+    for (long i = 0; i < n; i++) { /* NaN beyond the envelope: kept out of the sink */
+        const double r = alloc_map_r(m, v_end * (double)(i % 997) / 997.0,
+                                     t_end * (double)(i % 1009) / 1009.0);
+        *sink += isnan(r) ? 0.0 : r;
+    }
     *lookup_ns = (now_s() - t0) / (double)n * 1e9;
     alloc_map_free(m);
     api_alloc_cleanup(&a);
