@@ -141,8 +141,9 @@ static void consider(const r_ctx *c, double r, double *best_r, double *best_l)
     }
 }
 
-/* Global minimum on [lo, hi]: scan, keep ED and SA, refine around the best scan point by
- * Brent's method (the loss is smooth in r there, so parabolic steps converge in a few). */
+/* Global minimum on [lo, hi]: scan, keep ED and SA, refine between the best scan point's
+ * neighbours by Brent's method (about 18 evaluations: through tabulated motor maps the loss is
+ * only piecewise smooth in r, so parabolic steps help less than on a smooth function). */
 static double minimise(const r_ctx *c, double lo, double hi, double *loss_out)
 {
     double best_r = lo, best_l = HUGE_VAL;

@@ -122,8 +122,9 @@ double ev_feasible_max(ev_scalar_fn f, const void *ctx, double a, double b, doub
     double fa = f(ctx, a);
     if (!(fa <= 0.0))
         return a;
-    double ga = fa, gb = fb > 0.0 ? fb : HUGE_VAL; /* the values the secant uses: halved when an end sticks */
-    int last = 0;            /* which end moved last: -1 a, +1 b */
+    /* the values the secant uses: an end's is halved when that end stays twice in a row */
+    double ga = fa, gb = fb > 0.0 ? fb : HUGE_VAL;
+    int last = 0; /* which end moved last: -1 a, +1 b */
     for (int it = 0; it < 99 && b - a > xtol && fa < -ftol; it++) {
         double m = isfinite(gb) ? a - ga * (b - a) / (gb - ga) : 0.5 * (a + b);
         if (!(m > a && m < b))
