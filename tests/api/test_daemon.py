@@ -6,7 +6,7 @@ answered with the right status and a JSON error, jobs surviving a restart, SIGTE
 Usage: test_daemon.py EVTORQUED EVTORQUE PROJECT_ROOT"""
 import http.client, json, os, shutil, signal, socket, sqlite3, subprocess, sys, tempfile, threading, time
 
-from harness import check, finish, free_port, recv_all
+from harness import SLOWDOWN, check, finish, free_port, recv_all
 
 EVD, EVT, ROOT = sys.argv[1], sys.argv[2], sys.argv[3]
 
@@ -55,10 +55,15 @@ class Daemon:
     def stop(self, sig=signal.SIGTERM):
         self.p.send_signal(sig)
         try:
-            return self.p.wait(timeout=20)
+            rc = self.p.wait(timeout=20 * SLOWDOWN)
         except subprocess.TimeoutExpired:
             self.p.kill()
-            return None
+            rc = None
+        if rc != 0:  # say why: the daemon's own last words (a sanitizer report goes there too)
+            self.log.flush()
+            with open(self.log.name) as f:
+                print("daemon exit %s; its log ends:\n%s" % (rc, f.read()[-4000:]))
+        return rc
 
 
 def cli(args, spec):
