@@ -461,9 +461,10 @@ int srv_http_serve(srv_server *s, const char *bind_addr, int port, size_t worker
     int sig = 0;
     sigwait(&set, &sig);
     fprintf(stderr, "evtorqued: %s, draining\n", sig == SIGTERM ? "SIGTERM" : "SIGINT");
-    const MHD_socket fd = MHD_quiesce_daemon(d); /* stop accepting; finish what is in flight */
-    if (fd != MHD_INVALID_SOCKET)
-        close(fd);
+    /* Stop accepting and finish what is in flight. The listening socket comes back to us, but
+     * MHD's polling thread may still be using it: it is closed only after MHD_stop_daemon (the
+     * MHD manual, MHD_quiesce_daemon; closing it here raced with that thread). */
+    const MHD_socket fd = MHD_quiesce_daemon(d);
     for (int i = 0; i < 3000 && flight_count() > 0; i++)
         usleep(10000);
     srv_jobs_stop(s);
@@ -476,5 +477,7 @@ int srv_http_serve(srv_server *s, const char *bind_addr, int port, size_t worker
         pthread_join(watch, NULL);
     }
     MHD_stop_daemon(d);
+    if (fd != MHD_INVALID_SOCKET)
+        close(fd);
     return 0;
 }
