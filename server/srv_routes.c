@@ -54,26 +54,28 @@ static void health(srv_server *s, const char *param, const char *body, size_t le
     srv_reply_json(out, 200, o);
 }
 
-static void presets(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out)
+/* A named catalogue (presets, cycles): one entry by name, or the list without a name. */
+static void catalogue(const char *param, cJSON *(*get)(const char *, api_error *),
+                      cJSON *(*list)(void), srv_reply *out)
 {
-    (void)s, (void)body, (void)len;
     api_error e = {0};
-    cJSON *j = param && param[0] ? api_preset_get(param, &e) : api_preset_list();
+    cJSON *j = param && param[0] ? get(param, &e) : list();
     if (j)
         srv_reply_json(out, 200, j);
     else
         srv_reply_error(out, &e);
 }
 
+static void presets(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out)
+{
+    (void)s, (void)body, (void)len;
+    catalogue(param, api_preset_get, api_preset_list, out);
+}
+
 static void cycles(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out)
 {
     (void)s, (void)body, (void)len;
-    api_error e = {0};
-    cJSON *j = param && param[0] ? api_cycle_get(param, &e) : api_cycle_list();
-    if (j)
-        srv_reply_json(out, 200, j);
-    else
-        srv_reply_error(out, &e);
+    catalogue(param, api_cycle_get, api_cycle_list, out);
 }
 
 static void schema(srv_server *s, const char *param, const char *body, size_t len, srv_reply *out)
