@@ -12,6 +12,20 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
+# Release builds link with link-time optimisation: a simulation step calls across the core's
+# files (alloc -> dt -> mot -> inv, bat, veh), and inlining across them saves about 7 % of a
+# batch simulation's instructions (docs/performance.md). Sanitizer and fuzz builds are not
+# Release builds and stay as they are.
+include(CheckIPOSupported)
+if(CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT EVTORQUE_SANITIZE)
+  check_ipo_supported(RESULT ev_ipo_ok OUTPUT ev_ipo_msg LANGUAGES C CXX)
+  if(ev_ipo_ok)
+    set(CMAKE_INTERPROCEDURAL_OPTIMIZATION ON)
+  else()
+    message(STATUS "link-time optimisation not available: ${ev_ipo_msg}")
+  endif()
+endif()
+
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 pkg_check_modules(NETTLE REQUIRED IMPORTED_TARGET nettle)

@@ -8,15 +8,23 @@
 
 #include <math.h>
 
-/* Linear interpolation in a table with strictly increasing x, clamped at the ends. */
-static double table_interp(const double *x, const double *y, size_t n, double at)
+/* Linear interpolation in a table with strictly increasing x, clamped at the ends; the cell
+ * searched from *cell first and left there. */
+static double table_interp_from(const double *x, const double *y, size_t n, double at, size_t *cell)
 {
     if (at <= x[0])
         return y[0];
     if (at >= x[n - 1])
         return y[n - 1];
-    const size_t k = ev_table_cell(x, n, at);
+    const size_t k = ev_table_cell_from(x, n, at, *cell);
+    *cell = k;
     return y[k] + (at - x[k]) / (x[k + 1] - x[k]) * (y[k + 1] - y[k]);
+}
+
+static double table_interp(const double *x, const double *y, size_t n, double at)
+{
+    size_t k = 0;
+    return table_interp_from(x, y, n, at, &k);
 }
 
 static ev_status check_table(const double *x, const double *y, size_t n, const char *name,
@@ -71,6 +79,16 @@ double bat_ocv_v(const bat_params *p, double soc)
 double bat_r0_ohm(const bat_params *p, double soc)
 {
     return p->cells_series * table_interp(p->r0_soc, p->r0_ohm, p->n_r0, soc) / p->cells_parallel;
+}
+
+/* The state's OCV and R0 at its SOC, the tables searched from the cells of its last SOC. */
+static void state_tables(const bat_params *p, bat_state *s)
+{
+    s->ocv_v =
+        p->cells_series * table_interp_from(p->ocv_soc, p->ocv_v, p->n_ocv, s->soc, &s->ocv_cell);
+    s->r0_ohm = p->cells_series *
+                table_interp_from(p->r0_soc, p->r0_ohm, p->n_r0, s->soc, &s->r0_cell) /
+                p->cells_parallel;
 }
 
 double bat_capacity_c(const bat_params *p)
@@ -138,7 +156,9 @@ void bat_power_limits(const bat_params *p, const bat_state *s, double *discharge
 
 bat_state bat_state_at(const bat_params *p, double soc, double v_rc_v)
 {
-    return (bat_state){soc, v_rc_v, bat_ocv_v(p, soc), bat_r0_ohm(p, soc)};
+    bat_state s = {.soc = soc, .v_rc_v = v_rc_v};
+    state_tables(p, &s);
+    return s;
 }
 
 void bat_state_step(const bat_params *p, bat_state *s, double current_a, double dt_s)
@@ -150,6 +170,5 @@ void bat_state_step(const bat_params *p, bat_state *s, double current_a, double 
         const double decay = exp(-dt_s / (r * c));
         s->v_rc_v = s->v_rc_v * decay + r * current_a * (1.0 - decay);
     }
-    s->ocv_v = bat_ocv_v(p, s->soc);
-    s->r0_ohm = bat_r0_ohm(p, s->soc);
+    state_tables(p, s);
 }

@@ -38,6 +38,7 @@ typedef struct bat_state {
     double soc;
     double v_rc_v;
     double ocv_v, r0_ohm;
+    size_t ocv_cell, r0_cell; /* the tables' cells of that SOC, where the next search starts */
 } bat_state;
 
 /* Result of drawing a terminal power. */

@@ -37,6 +37,15 @@ static inline double ev_norm(double a, double b)
  * x[k] <= at, by bisection; 0 below x[0], n - 1 from x[n - 1] on (callers clamp to n - 2). */
 size_t ev_table_cell(const double *x, size_t n, double at);
 
+/* The same cell, trying the cell `hint` first (a state that moves a little each step stays in
+ * its cell most of the time): the same answer as ev_table_cell for any hint. */
+static inline size_t ev_table_cell_from(const double *x, size_t n, double at, size_t hint)
+{
+    if (hint + 1 < n && x[hint] <= at && at < x[hint + 1])
+        return hint;
+    return ev_table_cell(x, n, at);
+}
+
 /* Minimum of f on [a, b], assumed unimodal there, by golden-section search until the bracket
  * is narrower than tol (at most 200 steps); returns its midpoint. */
 double ev_golden_min(ev_scalar_fn f, const void *ctx, double a, double b, double tol);

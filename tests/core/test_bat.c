@@ -107,6 +107,25 @@ static void energy_bookkeeping_over_a_profile(void)
     CHECK_NEAR_REL(0.9 - s.soc, charge / (4 * 50 * 3600.0), 1e-12);
 }
 
+/* The state's OCV and R0 follow its SOC across every cell of the tables, down and back up
+ * and past both ends: the same values as looking the SOC up afresh. */
+static void state_tables_follow_the_soc(void)
+{
+    bat_params p = pack();
+    const double r0_soc[] = {0.0, 0.3, 0.7, 1.0}, r0_ohm[] = {0.0015, 0.0012, 0.0012, 0.0018};
+    memcpy(p.r0_soc, r0_soc, sizeof r0_soc);
+    memcpy(p.r0_ohm, r0_ohm, sizeof r0_ohm);
+    p.n_r0 = 4;
+    bat_state s = bat_state_at(&p, 0.97, 0.0);
+    const double amps[] = {600.0, -900.0, 300.0}; /* 0.97 -> -0.03 -> 1.47 -> 0.97 (720 kC) */
+    for (int leg = 0; leg < 3; leg++)
+        for (int k = 0; k < 1200; k++) {
+            bat_state_step(&p, &s, amps[leg], 1.0);
+            CHECK(s.ocv_v == bat_ocv_v(&p, s.soc) && s.r0_ohm == bat_r0_ohm(&p, s.soc));
+        }
+    CHECK_NEAR_REL(s.soc, 0.97, 1e-12);
+}
+
 static void rc_branch_follows_its_exponential(void)
 {
     bat_params p = pack();
@@ -160,6 +179,7 @@ int main(void)
     undeliverable_power_is_reported_with_the_maximum();
     power_limits_follow_current_voltage_and_soc();
     energy_bookkeeping_over_a_profile();
+    state_tables_follow_the_soc();
     rc_branch_follows_its_exponential();
     usable_energy_integrates_the_ocv();
     invalid_packs_are_refused();

@@ -111,5 +111,11 @@ int main(void)
     CHECK(ev_table_cell(xs, 7, 0.89) == 4 && ev_table_cell(xs, 7, 0.95) == 5);
     CHECK(ev_table_cell(xs, 7, 1.0) == 6 && ev_table_cell(xs, 7, 2.0) == 6);
     CHECK(ev_table_cell(xs, 7, NAN) == 0);
+    /* from a hint: the same cell whatever the hint, right or wrong, inside the table or past it */
+    const double ats[] = {-0.5, 0.0, 0.05, 0.1, 0.3, 0.5, 0.89, 0.9, 0.95, 1.0, 2.0, NAN};
+    for (size_t a = 0; a < sizeof ats / sizeof ats[0]; a++)
+        for (size_t hint = 0; hint < 9; hint++)
+            CHECK(ev_table_cell_from(xs, 7, ats[a], hint) == ev_table_cell(xs, 7, ats[a]));
+    CHECK(ev_table_cell_from(xs, 7, 0.3, 2) == 2 && ev_table_cell_from(xs, 7, 0.3, 5) == 2);
     return CHECK_DONE();
 }
