@@ -34,33 +34,48 @@ static double wheel_env(const alloc_axle *a, double v, bool braking, double cap)
     return ev_fmin(a->shared ? 0.5 * t : t, cap);
 }
 
-/* The wheel envelopes of both axles at one speed, traction or braking, before any cap: looked
- * up once for every bound of one allocation. */
+/* Both axles at one speed: each drivetrain's row (dt_row_at) and the wheel envelopes,
+ * traction or braking, before any cap; worked out once for every bound and every loss
+ * evaluation of one allocation. */
 typedef struct side_env {
     double front, rear;
+    dt_row front_row, rear_row; /* set where the axle has a drivetrain */
 } side_env;
 
-static side_env side_envelopes(const alloc_vehicle *v, double speed, bool braking)
+static double row_env(const alloc_axle *a, const dt_row *row, bool braking)
 {
-    return (side_env){wheel_env(&v->front, speed, braking, HUGE_VAL),
-                      wheel_env(&v->rear, speed, braking, HUGE_VAL)};
+    if (!a->dt)
+        return 0.0;
+    const double t = braking ? row->wheel_min_nm : row->wheel_max_nm;
+    return ev_fmin(a->shared ? 0.5 * t : t, HUGE_VAL);
+}
+
+static void side_envelopes(const alloc_vehicle *v, double speed, bool braking, side_env *out)
+{
+    if (v->front.dt)
+        dt_row_at(v->front.dt, speed, &out->front_row);
+    if (v->rear.dt)
+        dt_row_at(v->rear.dt, speed, &out->rear_row);
+    out->front = row_env(&v->front, &out->front_row, braking);
+    out->rear = row_env(&v->rear, &out->rear_row, braking);
 }
 
 typedef struct wheel_eval {
     double loss_w, power_w, motor_w, inverter_w, gearbox_w;
 } wheel_eval;
 
-/* A wheel's share of its drivetrain at wheel torque tau (idle when tau is exactly zero). */
-static ev_status wheel_loss(const alloc_axle *a, double v, double tau, double dc_v, wheel_eval *out,
-                            ev_err *err)
+/* A wheel's share of its drivetrain (at the speed of its row) at wheel torque tau (idle when
+ * tau is exactly zero). */
+static ev_status wheel_loss(const alloc_axle *a, const dt_row *row, double tau, double dc_v,
+                            wheel_eval *out, ev_err *err)
 {
-    memset(out, 0, sizeof *out);
-    if (!a->dt)
+    if (!a->dt) {
+        *out = (wheel_eval){0};
         return EV_OK;
+    }
     const double k = a->shared ? 2.0 : 1.0;
     dt_point p;
-    const ev_status st =
-        dt_eval_at(a->dt, v, k * tau, tau == 0.0 ? DT_IDLE : DT_ACTIVE, dc_v, &p, err);
+    const ev_status st = dt_eval_row(row, k * tau, tau == 0.0 ? DT_IDLE : DT_ACTIVE, dc_v, &p, err);
     if (st != EV_OK)
         return st;
     *out = (wheel_eval){p.loss_w / k, p.power_elec_w / k, p.motor_w / k, p.inverter_w / k,
@@ -68,21 +83,29 @@ static ev_status wheel_loss(const alloc_axle *a, double v, double tau, double dc
     return EV_OK;
 }
 
-static ev_status side_eval(const alloc_vehicle *v, double speed, double tau, double r,
+static ev_status side_eval(const alloc_vehicle *v, const side_env *env, double tau, double r,
                            wheel_eval *f, wheel_eval *b, ev_err *err)
 {
     const double tf = tau == 0.0 ? 0.0 : r * tau, tr = tau == 0.0 ? 0.0 : (1.0 - r) * tau;
-    ev_status st = wheel_loss(&v->front, speed, tf, v->dc_voltage_v, f, err);
+    ev_status st = wheel_loss(&v->front, &env->front_row, tf, v->dc_voltage_v, f, err);
     if (st == EV_OK)
-        st = wheel_loss(&v->rear, speed, tr, v->dc_voltage_v, b, err);
+        st = wheel_loss(&v->rear, &env->rear_row, tr, v->dc_voltage_v, b, err);
     return st;
+}
+
+static double side_loss(const alloc_vehicle *v, const side_env *env, double tau, double r)
+{
+    wheel_eval f, b;
+    return side_eval(v, env, tau, r, &f, &b, NULL) == EV_OK ? f.loss_w + b.loss_w : HUGE_VAL;
 }
 
 ev_status alloc_side_loss(const alloc_vehicle *v, double speed_m_s, double tau_nm, double r,
                           double *loss_w_out, ev_err *err)
 {
     wheel_eval f, b;
-    const ev_status st = side_eval(v, speed_m_s, tau_nm, r, &f, &b, err);
+    side_env env;
+    side_envelopes(v, speed_m_s, tau_nm < 0.0, &env);
+    const ev_status st = side_eval(v, &env, tau_nm, r, &f, &b, err);
     if (st == EV_OK)
         *loss_w_out = f.loss_w + b.loss_w;
     return st;
@@ -143,13 +166,15 @@ static double side_max(const alloc_vehicle *v, const side_env *env, double lo_ex
 
 double alloc_side_torque_max_nm(const alloc_vehicle *v, double speed_m_s)
 {
-    const side_env e = side_envelopes(v, speed_m_s, false);
+    side_env e;
+    side_envelopes(v, speed_m_s, false, &e);
     return side_max(v, &e, 0.0, &NO_CAPS);
 }
 
 double alloc_side_torque_min_nm(const alloc_vehicle *v, double speed_m_s)
 {
-    const side_env e = side_envelopes(v, speed_m_s, true);
+    side_env e;
+    side_envelopes(v, speed_m_s, true, &e);
     return side_max(v, &e, 0.0, &NO_CAPS);
 }
 
@@ -197,13 +222,15 @@ static void wheel_table_build(const alloc_axle *a, double speed, bool braking, d
     t->present = a->dt != NULL;
     if (!t->present)
         return;
-    t->env = wheel_env(a, speed, braking, HUGE_VAL);
+    dt_row row;
+    dt_row_at(a->dt, speed, &row);
+    t->env = row_env(a, &row, braking);
     const double sign = braking ? -1.0 : 1.0;
     wheel_eval e;
-    t->idle_w = wheel_loss(a, speed, 0.0, dc_v, &e, NULL) == EV_OK ? e.loss_w : HUGE_VAL;
+    t->idle_w = wheel_loss(a, &row, 0.0, dc_v, &e, NULL) == EV_OK ? e.loss_w : HUGE_VAL;
     for (int j = 0; j <= ROW_N; j++) {
         const double tau = sign * t->env * ev_fmax(node_x(j), 1e-12);
-        t->loss[j] = wheel_loss(a, speed, tau, dc_v, &e, NULL) == EV_OK ? e.loss_w : HUGE_VAL;
+        t->loss[j] = wheel_loss(a, &row, tau, dc_v, &e, NULL) == EV_OK ? e.loss_w : HUGE_VAL;
     }
     table_slopes(t);
 }
@@ -227,7 +254,8 @@ static double wheel_table_loss(const wheel_table *t, double tau)
 
 typedef struct r_ctx {
     const alloc_vehicle *v;
-    double speed, tau;
+    const side_env *env; /* the speed's rows */
+    double tau;
     const row_tables *rows; /* building a map: the row's tables, else NULL (exact) */
 } r_ctx;
 
@@ -238,8 +266,7 @@ static double loss_at(const r_ctx *c, double r)
         const double tr = c->tau == 0.0 ? 0.0 : (1.0 - r) * c->tau;
         return wheel_table_loss(&c->rows->front, tf) + wheel_table_loss(&c->rows->rear, tr);
     }
-    double l;
-    return alloc_side_loss(c->v, c->speed, c->tau, r, &l, NULL) == EV_OK ? l : HUGE_VAL;
+    return side_loss(c->v, c->env, c->tau, r);
 }
 
 static double loss_fn(const void *c, double r)
@@ -297,10 +324,10 @@ static double minimise(const r_ctx *c, double lo, double hi, double *loss_out)
 }
 
 /* The optimum r on [lo, hi] (a feasible interval) and its loss. */
-static double optimum_in(const alloc_vehicle *v, const row_tables *rows, double speed, double tau,
-                         double lo, double hi, double *loss_out)
+static double optimum_in(const alloc_vehicle *v, const row_tables *rows, const side_env *env,
+                         double tau, double lo, double hi, double *loss_out)
 {
-    const r_ctx c = {v, speed, tau, rows};
+    const r_ctx c = {v, env, tau, rows};
     if (tau == 0.0) { /* both drivetrains idle whatever r is: the lowest feasible r */
         *loss_out = loss_at(&c, lo);
         return lo;
@@ -314,7 +341,8 @@ static ev_status optimum_at(const alloc_vehicle *v, const row_tables *rows, doub
                             ev_err *err)
 {
     double lo, hi;
-    const side_env env = side_envelopes(v, speed_m_s, tau_nm < 0.0);
+    side_env env;
+    side_envelopes(v, speed_m_s, tau_nm < 0.0, &env);
     if (!r_interval(v, &env, tau_nm, r_lo_extra, &NO_CAPS, &lo, &hi))
         return ev_err_set(err, EV_ERANGE, "tau_nm",
                           "side torque %.1f N m at %.2f m/s exceeds "
@@ -325,7 +353,7 @@ static ev_status optimum_at(const alloc_vehicle *v, const row_tables *rows, doub
         return EV_OK;
     }
     double l;
-    const double r = optimum_in(v, rows, speed_m_s, tau_nm, lo, hi, &l);
+    const double r = optimum_in(v, rows, &env, tau_nm, lo, hi, &l);
     *r_out = r;
     if (loss_w_out)
         *loss_w_out = l;
@@ -346,7 +374,8 @@ static ev_status map_node_r(const alloc_vehicle *v, const row_tables *rows, doub
                             double tau, double *r_out)
 {
     double lo, hi;
-    const side_env env = side_envelopes(v, speed, tau < 0.0);
+    side_env env;
+    side_envelopes(v, speed, tau < 0.0, &env);
     if (!r_interval(v, &env, tau, 0.0, &NO_CAPS, &lo, &hi))
         return EV_ERANGE;
     if (tau == 0.0 || hi - lo <= 1e-12) { /* r is lo: nothing to search */
@@ -354,10 +383,10 @@ static ev_status map_node_r(const alloc_vehicle *v, const row_tables *rows, doub
         return EV_OK;
     }
     double l_tab; /* the tables' loss at their optimum */
-    double r = optimum_in(v, rows, speed, tau, lo, hi, &l_tab);
+    double r = optimum_in(v, rows, &env, tau, lo, hi, &l_tab);
     const bool ed_ok = 0.5 >= lo && 0.5 <= hi;
     const double r1 = ev_fmin(ev_fmax(alloc_single_axle_r(v), lo), hi);
-    const r_ctx tab = {v, speed, tau, rows}, c = {v, speed, tau, NULL};
+    const r_ctx tab = {v, &env, tau, rows}, c = {v, &env, tau, NULL};
     const double near = l_tab * (1.0 + 1e-3);
     if ((!ed_ok || loss_at(&tab, 0.5) > near) && loss_at(&tab, r1) > near) {
         *r_out = r;
@@ -377,25 +406,24 @@ static ev_status map_node_r(const alloc_vehicle *v, const row_tables *rows, doub
 
 /* ---------- switching torque (eq. 3.30) ---------- */
 
-static double sa_minus_ed(const alloc_vehicle *v, double speed, double tau)
+static double sa_minus_ed(const alloc_vehicle *v, const side_env *env, double tau)
 {
-    double sa, ed;
-    if (alloc_side_loss(v, speed, tau, alloc_single_axle_r(v), &sa, NULL) != EV_OK ||
-        alloc_side_loss(v, speed, tau, 0.5, &ed, NULL) != EV_OK)
-        return NAN;
-    return sa - ed;
+    const double sa = side_loss(v, env, tau, alloc_single_axle_r(v)),
+                 ed = side_loss(v, env, tau, 0.5);
+    return sa < HUGE_VAL && ed < HUGE_VAL ? sa - ed : (double)NAN;
 }
 
 /* SA's loss over ED's at side torque sign * m, for ev_feasible_max: SA is better while <= 0. */
 typedef struct sw_ctx {
     const alloc_vehicle *v;
-    double speed, sign;
+    const side_env *env;
+    double sign;
 } sw_ctx;
 
 static double sw_excess(const void *ctx, double m)
 {
     const sw_ctx *c = ctx;
-    return sa_minus_ed(c->v, c->speed, c->sign * m);
+    return sa_minus_ed(c->v, c->env, c->sign * m);
 }
 
 alloc_regime alloc_switching_torque(const alloc_vehicle *v, double speed_m_s, bool braking,
@@ -405,8 +433,9 @@ alloc_regime alloc_switching_torque(const alloc_vehicle *v, double speed_m_s, bo
     const double r1 = alloc_single_axle_r(v);
     if (!v->front.dt || !v->rear.dt || !(r1 == 0.0 || r1 == 1.0))
         return ALLOC_NO_DRIVE; /* one axle, or r bounds that forbid single-axle operation */
-    const double ef = wheel_env(&v->front, speed_m_s, braking, HUGE_VAL);
-    const double er = wheel_env(&v->rear, speed_m_s, braking, HUGE_VAL);
+    side_env env;
+    side_envelopes(v, speed_m_s, braking, &env);
+    const double ef = env.front, er = env.rear;
     const double e1 = r1 == 1.0 ? ef : er; /* the primary's envelope */
     const double lim = ev_fmin(e1, 2.0 * ev_fmin(ef, er)) * (1.0 - 1e-9);
     if (!(lim > 0.0))
@@ -414,11 +443,11 @@ alloc_regime alloc_switching_torque(const alloc_vehicle *v, double speed_m_s, bo
     const double sign = braking ? -1.0 : 1.0;
     double prev_t = 0.0, prev_d = NAN;
     for (int k = 1; k <= TAU_SW_SCAN; k++) {
-        const double t = lim * k / TAU_SW_SCAN, d = sa_minus_ed(v, speed_m_s, sign * t);
+        const double t = lim * k / TAU_SW_SCAN, d = sa_minus_ed(v, &env, sign * t);
         if (k == 1 && d > 0.0)
             return ALLOC_ED_ALWAYS;              /* ED already better at the lightest load */
         if (k > 1 && prev_d < 0.0 && d >= 0.0) { /* the root in the bracket, to 1e-10 of it */
-            const sw_ctx c = {v, speed_m_s, sign};
+            const sw_ctx c = {v, &env, sign};
             *tau_out = sign * ev_feasible_max(sw_excess, &c, prev_t, t, d, 1e-10 * t, 0.0);
             return ALLOC_SWITCH;
         }
@@ -752,7 +781,7 @@ bool alloc_strategy_needs_map(alloc_strategy s)
 
 /* The front ratio a strategy asks for; OPT minimises within the step's feasible [lo, hi]. */
 static double strategy_r(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
-                         double speed, double tau, double lo, double hi)
+                         const side_env *env, double speed, double tau, double lo, double hi)
 {
     switch (s) {
     case ALLOC_ED:
@@ -767,7 +796,7 @@ static double strategy_r(const alloc_vehicle *v, const alloc_map *map, alloc_str
     }
     case ALLOC_OPT: {
         double l;
-        return optimum_in(v, NULL, speed, tau, lo, hi, &l);
+        return optimum_in(v, NULL, env, tau, lo, hi, &l);
     }
     case ALLOC_STRATEGY_COUNT:
         break;
@@ -775,11 +804,11 @@ static double strategy_r(const alloc_vehicle *v, const alloc_map *map, alloc_str
     return 0.5;
 }
 
-static ev_status fill_result(const alloc_vehicle *v, double speed, double tau, double r,
+static ev_status fill_result(const alloc_vehicle *v, const side_env *env, double tau, double r,
                              alloc_result *out, ev_err *err)
 {
     wheel_eval f, b;
-    const ev_status st = side_eval(v, speed, tau, r, &f, &b, err);
+    const ev_status st = side_eval(v, env, tau, r, &f, &b, err);
     if (st != EV_OK)
         return st;
     out->r = r;
@@ -810,14 +839,15 @@ static double regen_fade(const alloc_vehicle *v, double speed)
 /* Charging power beyond the battery's limit at share m of a braking torque, split r. */
 typedef struct regen_ctx {
     const alloc_vehicle *v;
-    double speed, tau, r, limit_w;
+    const side_env *env;
+    double tau, r, limit_w;
 } regen_ctx;
 
 static double regen_excess(const void *ctx, double m)
 {
     const regen_ctx *c = ctx;
     alloc_result t;
-    if (fill_result(c->v, c->speed, m * c->tau, c->r, &t, NULL) != EV_OK)
+    if (fill_result(c->v, c->env, m * c->tau, c->r, &t, NULL) != EV_OK)
         return HUGE_VAL;
     return -t.power_elec_w - c->limit_w;
 }
@@ -833,9 +863,9 @@ static ev_status split_capped(const alloc_vehicle *v, const alloc_map *map, allo
                           "side torque %.1f N m at %.2f m/s "
                           "exceeds the drivetrains",
                           tau, speed);
-    const double want = strategy_r(v, map, s, speed, tau, lo, hi);
+    const double want = strategy_r(v, map, s, env, speed, tau, lo, hi);
     const double r = ev_fmin(ev_fmax(want, lo), hi);
-    const ev_status st = fill_result(v, speed, tau, r, out, err);
+    const ev_status st = fill_result(v, env, tau, r, out, err);
     if (st == EV_OK && tau != 0.0 && r != want && (cp->front < HUGE_VAL || cp->rear < HUGE_VAL)) {
         /* moved by a cap, or by an envelope? only the former is the cap's doing */
         double lo0, hi0;
@@ -848,7 +878,8 @@ static ev_status split_capped(const alloc_vehicle *v, const alloc_map *map, allo
 ev_status alloc_split(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s, double speed,
                       double tau, double lo_extra, alloc_result *out, ev_err *err)
 {
-    const side_env env = side_envelopes(v, speed, tau < 0.0);
+    side_env env;
+    side_envelopes(v, speed, tau < 0.0, &env);
     return split_capped(v, map, s, speed, tau, lo_extra, &env, &NO_CAPS, out, err);
 }
 
@@ -878,7 +909,8 @@ ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strateg
     memset(out, 0, sizeof *out);
     const caps cp = {req->front_cap_nm, req->rear_cap_nm};
     if (demand >= 0.0) {
-        const side_env env = side_envelopes(v, speed, false);
+        side_env env;
+        side_envelopes(v, speed, false, &env);
         const double t_max = side_max(v, &env, 0.0, &cp);
         const double tau = ev_fmin(demand, t_max);
         out->capped = tau < demand * (1.0 - 1e-12);
@@ -893,19 +925,20 @@ ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strateg
     const double r_stab = v->braking == ALLOC_BRAKING_FRONT_FIRST && v->front.dt && v->rear.dt
                               ? ev_fmin(1.0, v->stability_b_over_l + v->stability_h_over_l * z)
                               : 0.0;
-    const side_env env = side_envelopes(v, speed, true);
+    side_env env;
+    side_envelopes(v, speed, true, &env);
     const double b_max = side_max(v, &env, r_stab, &cp);
     double tau = ev_fmax(regen_fade(v, speed) * demand, -b_max);
     ev_status st = split_capped(v, map, s, speed, tau, r_stab, &env, &cp, out, err);
     if (st == EV_OK && -out->power_elec_w > req->charge_power_max_w) {
         /* the largest share of tau the battery can take, at the same split */
-        regen_ctx rc = {v, speed, tau, out->r, req->charge_power_max_w};
+        regen_ctx rc = {v, &env, tau, out->r, req->charge_power_max_w};
         const double a = ev_feasible_max(regen_excess, &rc, 0.0, 1.0,
                                          -out->power_elec_w - req->charge_power_max_w, 1e-15,
                                          1e-9 * fabs(req->charge_power_max_w));
         tau *= a;
         const bool bound = out->cap_bound;
-        st = fill_result(v, speed, tau, out->r, out, err);
+        st = fill_result(v, &env, tau, out->r, out, err);
         out->cap_bound = bound;
         out->regen_limited = true;
     }

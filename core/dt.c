@@ -134,13 +134,14 @@ static ev_status inverter_loss(const dt_model *d, const mot_point *mp, double ac
     return inv_loss_eval(&d->spec.inverter, &pt, loss_w, err);
 }
 
-static ev_status eval_idle(const dt_model *d, double speed_m_s, double dc_v, dt_point *out,
-                           ev_err *err)
+static ev_status eval_idle(const dt_row *row, double dc_v, dt_point *out, ev_err *err)
 {
-    const double w_w = speed_m_s / d->spec.wheel_radius_m;
-    dt_point p = {.motor_speed_rad_s = motor_speed(d, speed_m_s)};
+    const dt_model *d = row->d;
+    dt_point p = {.motor_speed_rad_s = row->motor_speed_rad_s};
     const gbx_decoupler dc = d->spec.gearbox.decoupler;
-    p.gearbox_w = dc == GBX_DECOUPLER_WHEEL_SIDE ? 0.0 : gbx_spin_loss_w(&d->spec.gearbox, w_w);
+    p.gearbox_w = dc == GBX_DECOUPLER_WHEEL_SIDE
+                      ? 0.0
+                      : gbx_spin_loss_w(&d->spec.gearbox, row->wheel_speed_rad_s);
     if (dc == GBX_DECOUPLER_NONE) {
         ev_status st = mot_eval_idle(d->motor, p.motor_speed_rad_s, &p.motor, err);
         if (st == EV_OK)
@@ -161,36 +162,63 @@ ev_status dt_eval(const dt_model *d, double speed_m_s, double wheel_torque_nm, d
     return dt_eval_at(d, speed_m_s, wheel_torque_nm, mode, 0.0, out, err);
 }
 
+/* The row's speeds: all that idling reads. */
+static void row_speeds(const dt_model *d, double speed_m_s, dt_row *out)
+{
+    out->d = d;
+    out->speed_m_s = speed_m_s;
+    out->motor_speed_rad_s = motor_speed(d, speed_m_s);
+    out->wheel_speed_rad_s = speed_m_s / d->spec.wheel_radius_m;
+}
+
 ev_status dt_eval_at(const dt_model *d, double speed_m_s, double wheel_torque_nm, dt_mode mode,
                      double dc_voltage_v, dt_point *out, ev_err *err)
 {
+    dt_row row;
+    if (mode == DT_IDLE)
+        row_speeds(d, speed_m_s, &row);
+    else
+        dt_row_at(d, speed_m_s, &row);
+    return dt_eval_row(&row, wheel_torque_nm, mode, dc_voltage_v, out, err);
+}
+
+void dt_row_at(const dt_model *d, double speed_m_s, dt_row *out)
+{
+    row_speeds(d, speed_m_s, out);
+    const double w_m = out->motor_speed_rad_s;
+    /* the motor's envelope once: at w_m beyond w_max it is 0, as at w_max itself */
+    mot_row_at(d->motor, ev_fmin(w_m, d->spec.motor.ratings.max_speed_rad_s), &out->motor);
+    wheel_envelope(d, w_m, out->motor.t_max, &out->wheel_max_nm, &out->wheel_min_nm);
+}
+
+ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, double dc_voltage_v,
+                      dt_point *out, ev_err *err)
+{
+    const dt_model *d = row->d;
+    const double speed_m_s = row->speed_m_s;
     if (!(speed_m_s >= 0.0 && speed_m_s <= dt_speed_max_m_s(d) * (1.0 + 1e-12)))
         return ev_err_set(err, EV_ERANGE, "speed_m_s", "speed %.2f m/s is outside [0, %.2f]",
                           speed_m_s, dt_speed_max_m_s(d));
     if (mode == DT_IDLE)
-        return eval_idle(d, speed_m_s, dc_voltage_v, out, err);
+        return eval_idle(row, dc_voltage_v, out, err);
     const double tol = 1e-9 * (1.0 + fabs(wheel_torque_nm));
-    const double w_m = motor_speed(d, speed_m_s);
-    /* the motor's envelope once: at w_m beyond w_max it is 0, as at w_max itself */
-    const double tm_max = mot_torque_max_nm(d->motor, w_m);
-    double t_max, t_min;
-    wheel_envelope(d, w_m, tm_max, &t_max, &t_min);
+    const double t_max = row->wheel_max_nm, t_min = row->wheel_min_nm;
     if (wheel_torque_nm > t_max + tol || -wheel_torque_nm > t_min + tol)
         return ev_err_set(err, EV_ERANGE, "wheel_torque_nm",
                           "wheel torque %.1f N m at %.2f m/s "
                           "is outside the drivetrain envelope [-%.1f, %.1f]",
                           wheel_torque_nm, speed_m_s, t_min, t_max);
-    const double w_w = speed_m_s / d->spec.wheel_radius_m;
-    dt_point p = {.motor_speed_rad_s = w_m};
-    gbx_input_torque(&d->spec.gearbox, wheel_torque_nm, w_w, &p.motor_torque_nm, &p.gearbox_w);
+    dt_point p = {.motor_speed_rad_s = row->motor_speed_rad_s};
+    gbx_input_torque(&d->spec.gearbox, wheel_torque_nm, row->wheel_speed_rad_s, &p.motor_torque_nm,
+                     &p.gearbox_w);
     /* Rounding at the envelope edge: keep the motor torque inside the motor's envelope. */
-    const double w = ev_fmin(w_m, d->spec.motor.ratings.max_speed_rad_s);
+    const double w = row->motor.w, tm_max = row->motor.t_max;
     const double tm_min = d->spec.motor.ratings.generating_scale * tm_max;
     if (p.motor_torque_nm > tm_max && tm_max > 0.0)
         p.motor_torque_nm = tm_max;
     if (p.motor_torque_nm < -tm_min)
         p.motor_torque_nm = -tm_min;
-    ev_status st = mot_eval_drive(d->motor, w, p.motor_torque_nm, &p.motor, err);
+    ev_status st = mot_eval_row(d->motor, &row->motor, p.motor_torque_nm, &p.motor, err);
     if (st != EV_OK)
         return st;
     p.motor_w = p.motor.loss_w;
@@ -199,7 +227,7 @@ ev_status dt_eval_at(const dt_model *d, double speed_m_s, double wheel_torque_nm
     if (st != EV_OK)
         return st;
     p.loss_w = p.motor_w + p.inverter_w + p.gearbox_w;
-    p.power_elec_w = wheel_torque_nm * w_w + p.loss_w;
+    p.power_elec_w = wheel_torque_nm * row->wheel_speed_rad_s + p.loss_w;
     *out = p;
     return EV_OK;
 }

@@ -62,4 +62,19 @@ ev_status dt_eval(const dt_model *d, double speed_m_s, double wheel_torque_nm, d
 ev_status dt_eval_at(const dt_model *d, double speed_m_s, double wheel_torque_nm, dt_mode mode,
                      double dc_voltage_v, dt_point *out, ev_err *err);
 
+/* A drivetrain at one vehicle speed: what every evaluation at that speed shares (motor and
+ * wheel speeds, the envelopes at the wheel, the motor's row), worked out once by dt_row_at for
+ * the many evaluations of one step or one map node. dt_eval_row at a wheel torque gives
+ * exactly what dt_eval_at gives at (speed, torque). */
+typedef struct dt_row {
+    const dt_model *d;
+    double speed_m_s, motor_speed_rad_s, wheel_speed_rad_s;
+    double wheel_max_nm, wheel_min_nm; /* dt_wheel_torque_max_nm, dt_wheel_torque_min_nm */
+    mot_row motor;                     /* at the motor speed, within the motor's limit */
+} dt_row;
+
+void dt_row_at(const dt_model *d, double speed_m_s, dt_row *out);
+ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, double dc_voltage_v,
+                      dt_point *out, ev_err *err);
+
 #endif

@@ -186,25 +186,36 @@ static size_t min_size(size_t a, size_t b)
     return a < b ? a : b;
 }
 
-/* Cell and weights of (w, t) in the model's table; false outside it. */
-static bool locate(const mot_model *m, double w, double t, size_t *i, size_t *j, double *u,
-                   double *v)
+/* The speed cell and weight of w in the model's table; false outside its speed axis. */
+static bool locate_speed(const mot_model *m, double w, size_t *i, double *u)
 {
-    const double *ws = m->w, *ts = m->t;
-    if (w < ws[0] || w > ws[m->nw - 1] || t < ts[0] || t > ts[m->nt - 1])
+    const double *ws = m->w;
+    if (w < ws[0] || w > ws[m->nw - 1])
         return false;
     if (m->uniform) {
         const double dw = ws[1] - ws[0];
-        *i = (size_t)ev_fmin(floor((w - ws[0]) / dw), (double)(m->nw - 2));
+        *i = min_size((size_t)((w - ws[0]) / dw), m->nw - 2); /* >= 0: truncation is floor */
+    } else {
+        *i = min_size(ev_table_cell(ws, m->nw, w), m->nw - 2);
+    }
+    *u = (w - ws[*i]) / (ws[*i + 1] - ws[*i]);
+    return true;
+}
+
+/* The torque cell and weight of t in the model's table; false outside its torque axis. */
+static bool locate_torque(const mot_model *m, double t, size_t *j, double *v)
+{
+    const double *ts = m->t;
+    if (t < ts[0] || t > ts[m->nt - 1])
+        return false;
+    if (m->uniform) {
         const size_t n_neg = (size_t)m->n_neg;
         const double tn = -ts[0] / m->n_neg, tp = ts[m->nt - 1] / (double)(m->nt - 1 - n_neg);
         const double k = t < 0.0 ? (t - ts[0]) / tn : m->n_neg + t / tp;
-        *j = (size_t)ev_fmin(floor(k), (double)(m->nt - 2));
+        *j = min_size((size_t)k, m->nt - 2); /* k >= 0: truncation is floor */
     } else {
-        *i = min_size(ev_table_cell(ws, m->nw, w), m->nw - 2);
         *j = min_size(ev_table_cell(ts, m->nt, t), m->nt - 2);
     }
-    *u = (w - ws[*i]) / (ws[*i + 1] - ws[*i]);
     *v = (t - ts[*j]) / (ts[*j + 1] - ts[*j]);
     return true;
 }
@@ -544,13 +555,20 @@ static double poly_eval(const mot_poly *p, double w, double t)
 }
 
 /* mot_eval, with the loss split into its parts when split (else they stay 0). */
-static ev_status eval_active(const mot_model *m, double speed_rad_s, double torque_nm, bool split,
-                             mot_point *out, ev_err *err)
+void mot_row_at(const mot_model *m, double speed_rad_s, mot_row *out)
 {
-    const double w = speed_rad_s, t = torque_nm;
+    const double w = speed_rad_s, t_max = mot_torque_max_nm(m, w);
+    *out = (mot_row){.w = w, .t_max = t_max, .t_min = m->spec.ratings.generating_scale * t_max};
+    const bool tabulated = m->spec.kind == MOT_LOSS_TABLE || (m->ops && m->ops->tabulated);
+    out->in_table = tabulated && locate_speed(m, w, &out->i, &out->u);
+}
+
+static ev_status eval_row(const mot_model *m, const mot_row *row, double torque_nm, bool split,
+                          mot_point *out, ev_err *err)
+{
+    const double w = row->w, t = torque_nm;
     const double tol = 1e-9 * m->spec.ratings.peak_torque_nm;
-    const double t_max = mot_torque_max_nm(m, w);
-    const double t_min = m->spec.ratings.generating_scale * t_max;
+    const double t_max = row->t_max, t_min = row->t_min;
     if (!(w >= 0.0 && w <= m->spec.ratings.max_speed_rad_s) ||
         !(t <= t_max + tol && t >= -t_min - tol))
         return ev_err_set(err, EV_ERANGE, "torque_nm",
@@ -569,9 +587,11 @@ static ev_status eval_active(const mot_model *m, double speed_rad_s, double torq
         *out = p;
         return EV_OK;
     }
-    size_t i, j;
-    double u, v;
-    if (!locate(m, w, t, &i, &j, &u, &v))
+    const size_t i = row->i;
+    const double u = row->u;
+    size_t j;
+    double v;
+    if (!row->in_table || !locate_torque(m, t, &j, &v))
         return ev_err_set(err, EV_ERANGE, "torque_nm",
                           "operating point %.1f N m at %.1f rad/s "
                           "is outside the loss table",
@@ -594,6 +614,20 @@ static ev_status eval_active(const mot_model *m, double speed_rad_s, double torq
     }
     *out = p;
     return EV_OK;
+}
+
+static ev_status eval_active(const mot_model *m, double speed_rad_s, double torque_nm, bool split,
+                             mot_point *out, ev_err *err)
+{
+    mot_row row;
+    mot_row_at(m, speed_rad_s, &row);
+    return eval_row(m, &row, torque_nm, split, out, err);
+}
+
+ev_status mot_eval_row(const mot_model *m, const mot_row *row, double torque_nm, mot_point *out,
+                       ev_err *err)
+{
+    return eval_row(m, row, torque_nm, false, out, err);
 }
 
 ev_status mot_eval(const mot_model *m, double speed_rad_s, double torque_nm, mot_point *out,

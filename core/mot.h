@@ -159,6 +159,21 @@ ev_status mot_eval(const mot_model *m, double speed_rad_s, double torque_nm, mot
 ev_status mot_eval_drive(const mot_model *m, double speed_rad_s, double torque_nm, mot_point *out,
                          ev_err *err);
 
+/* A motor at one speed: what every evaluation at that speed shares (the envelope, the table's
+ * speed cell), worked out once by mot_row_at; mot_eval_row at a torque then gives exactly what
+ * mot_eval_drive gives at (speed, torque). */
+typedef struct mot_row {
+    double w;            /* speed, rad/s */
+    double t_max, t_min; /* envelope there (both >= 0) */
+    bool in_table;       /* the speed lies on the table's speed axis (tabulated models) */
+    size_t i;            /* its speed cell and the weight of the cell's upper speed */
+    double u;
+} mot_row;
+
+void mot_row_at(const mot_model *m, double speed_rad_s, mot_row *out);
+ev_status mot_eval_row(const mot_model *m, const mot_row *row, double torque_nm, mot_point *out,
+                       ev_err *err);
+
 /* Idle (no torque demanded) at speed: PMSM magnet iron loss with gates off, or field-weakening
  * current with the inverter active above the back-EMF speed; IM de-fluxed and SRM unexcited:
  * mechanical loss only. Polynomial: idle_terms; table: idle_loss_w. */
