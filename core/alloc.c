@@ -866,8 +866,11 @@ static ev_status split_capped(const alloc_vehicle *v, const alloc_map *map, allo
     const double want = strategy_r(v, map, s, env, speed, tau, lo, hi);
     const double r = ev_fmin(ev_fmax(want, lo), hi);
     const ev_status st = fill_result(v, env, tau, r, out, err);
-    if (st == EV_OK && tau != 0.0 && r != want && (cp->front < HUGE_VAL || cp->rear < HUGE_VAL)) {
-        /* moved by a cap, or by an envelope? only the former is the cap's doing */
+    if (st == EV_OK && tau != 0.0 && r != want && (cp->front < HUGE_VAL || cp->rear < HUGE_VAL) &&
+        v->front.dt && v->rear.dt) {
+        /* moved by a cap, or by an envelope? only the former is the cap's doing (one axle: r is
+         * that axle's whatever the caps, and tau, within the capped envelope, is within the
+         * uncapped one) */
         double lo0, hi0;
         out->cap_bound = !r_interval(v, env, tau, lo_extra, &NO_CAPS, &lo0, &hi0) ||
                          ev_fmin(ev_fmax(want, lo0), hi0) != r;

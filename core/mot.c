@@ -667,7 +667,9 @@ ev_status mot_eval_idle(const mot_model *m, double speed_rad_s, mot_point *out, 
     if (w < m->w[0] || w > m->w[m->nw - 1])
         return ev_err_set(err, EV_ERANGE, "speed_rad_s", "speed %.1f rad/s is outside the table",
                           w);
-    const size_t i = min_size(ev_table_cell(m->w, m->nw, w), m->nw - 2);
+    /* a uniform grid's cell by division first (the cell bisection finds, checked) */
+    const size_t guess = m->uniform ? (size_t)((w - m->w[0]) / (m->w[1] - m->w[0])) : 0;
+    const size_t i = min_size(ev_table_cell_from(m->w, m->nw, w, guess), m->nw - 2);
     const double u = (w - m->w[i]) / (m->w[i + 1] - m->w[i]);
     if (m->spec.kind == MOT_LOSS_TABLE) {
         p.loss_w = p.mech_w = (1 - u) * m->idle_loss[i] + u * m->idle_loss[i + 1];

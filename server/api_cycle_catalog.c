@@ -4,13 +4,41 @@
  */
 #include "api_cycle_catalog.h"
 
+#include <pthread.h>
 #include <stdio.h>
 #include <string.h>
+
+/* The built-in cycles' statistics, worked out once for the process (every simulation's result
+ * reports its cycle's). */
+#define BUILTIN_MAX 32
+static cyc_stats builtin_stats[BUILTIN_MAX];
+static pthread_once_t builtin_once = PTHREAD_ONCE_INIT;
+
+static void builtin_stats_init(void)
+{
+    for (size_t i = 0; i < cyc_builtin_count() && i < BUILTIN_MAX; i++)
+        cyc_stats_eval(cyc_builtin_at(i), &builtin_stats[i]);
+}
+
+/* c's statistics: a built-in cycle's samples (the same arrays, not resampled) from the table. */
+static void stats_of(const cyc_trace *c, cyc_stats *out)
+{
+    pthread_once(&builtin_once, builtin_stats_init);
+    for (size_t i = 0; i < cyc_builtin_count() && i < BUILTIN_MAX; i++) {
+        const cyc_trace *b = cyc_builtin_at(i);
+        if (c->n == b->n && c->time_s == b->time_s && c->speed_m_s == b->speed_m_s &&
+            c->grade_rad == b->grade_rad) {
+            *out = builtin_stats[i];
+            return;
+        }
+    }
+    cyc_stats_eval(c, out);
+}
 
 cJSON *api_cycle_json(const cyc_trace *c, bool arrays)
 {
     cyc_stats st;
-    cyc_stats_eval(c, &st);
+    stats_of(c, &st);
     cJSON *o = cJSON_CreateObject();
     cJSON_AddStringToObject(o, "name", c->name);
     cJSON_AddStringToObject(o, "title", c->title ? c->title : "");
