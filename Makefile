@@ -69,6 +69,7 @@ test-valgrind: build
 bench: build
 	$(BUILD)/bench_core
 	sh tools/bench_batch.sh $(BUILD)/evtorque
+	sh tools/bench_daemon.sh $(BUILD)/evtorqued
 
 # A 60 s mixed load and soak at 64 connections (wrk, loopback); prints answers, latency, RSS.
 soak: build

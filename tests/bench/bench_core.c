@@ -75,8 +75,11 @@ static double bench_drivetrains(void)
                 sink += p.loss_w;
         }
         const double t_eval = now_s() - t0;
-        printf("drivetrain loss evaluation, %-27s %6.1f ns   (model built in %.2f ms)\n",
-               cases[c].name, t_eval / (double)n * 1e9, t_build * 1e3);
+        printf("drivetrain loss evaluation, %-27s %6.1f ns   (model built in %.2f ms%s)\n",
+               cases[c].name, t_eval / (double)n * 1e9, t_build * 1e3,
+               cases[c].kind == MOT_LOSS_PHYSICAL && cases[c].tech != MOT_SRM
+                   ? "; goal <= 1 ms"
+                   : "");
         dt_model_free(d);
     }
     return sink;
@@ -135,7 +138,7 @@ static double bench_maps(void)
     const double qa = map_build_ms("{\"preset\": \"quad-suv\"}", &ns_a, &sink);
     const double ma = map_build_ms("{\"preset\": \"model3-awd\"}", &ns_b, &sink);
     printf("allocation maps %dx%d, presets as shipped (physical, tabulated): quad-suv %.1f ms + "
-           "model3-awd %.1f ms = %.1f ms\n",
+           "model3-awd %.1f ms = %.1f ms (goal <= 5 ms each)\n",
            API_MAP_N_SPEED, API_MAP_N_TORQUE, qa, ma, qa + ma);
     const double qp = map_build_ms(q_poly, &ns_a, &sink);
     const double mp = map_build_ms(m_poly, &ns_b, &sink);
@@ -184,13 +187,14 @@ static double bench_sim(const char *preset)
         printf(" %s %.0f us (%.0f ns/step)%s", alloc_strategy_name((alloc_strategy)st), us,
                us * 1e3 / 1800, st + 1 < ALLOC_STRATEGY_COUNT ? "," : "");
     }
-    printf("; all five %.1f ms\n", total / 1e3);
+    printf("; all five %.1f ms (goals: a map strategy <= 40 ns/step, OPT <= 1000 ns/step)\n",
+           total / 1e3);
     cfg.forward = true;
     cfg.dt_s = 0.01;
     sim_result r;
     double t0 = now_s();
     sim_run(&cfg, w, ALLOC_ICA, &r, NULL, NULL);
-    printf("forward model at 0.01 s (180 000 steps), ICA, %s: %.1f ms\n", preset,
+    printf("forward model at 0.01 s (180 000 steps), ICA, %s: %.1f ms (goal <= 10 ms)\n", preset,
            (now_s() - t0) * 1e3);
     sink += r.terminal_j;
     /* a whole request: decode, drivetrain models, maps, five strategies, JSON */
