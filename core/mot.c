@@ -226,6 +226,16 @@ static double bilinear(const double *z, size_t nt, size_t i, size_t j, double u,
     return (1 - u) * ((1 - v) * r0[0] + v * r0[1]) + u * ((1 - v) * r1[0] + v * r1[1]);
 }
 
+/* bilinear() of the MOT_DRIVE_N quantities side by side in m->drive, the same arithmetic. */
+static void bilinear_drive(const double *z, size_t nt, size_t i, size_t j, double u, double v,
+                           double out[MOT_DRIVE_N])
+{
+    const double *r0 = z + (i * nt + j) * MOT_DRIVE_N, *r1 = r0 + nt * MOT_DRIVE_N;
+    for (int q = 0; q < MOT_DRIVE_N; q++)
+        out[q] = (1 - u) * ((1 - v) * r0[q] + v * r0[MOT_DRIVE_N + q]) +
+                 u * ((1 - v) * r1[q] + v * r1[MOT_DRIVE_N + q]);
+}
+
 static double *alloc_doubles(size_t n)
 {
     return calloc(n ? n : 1, sizeof(double));
@@ -247,8 +257,9 @@ static bool alloc_table(mot_model *m, size_t nw, size_t nt, bool physical)
         m->cur = alloc_doubles(nw * nt);
         m->mod = alloc_doubles(nw * nt);
         m->pf = alloc_doubles(nw * nt);
+        m->drive = alloc_doubles(nw * nt * MOT_DRIVE_N);
         m->idle = calloc(nw, sizeof *m->idle);
-        ok = ok && m->cu && m->fe && m->mech && m->cur && m->mod && m->pf && m->idle;
+        ok = ok && m->cu && m->fe && m->mech && m->cur && m->mod && m->pf && m->drive && m->idle;
     }
     return ok;
 }
@@ -300,6 +311,9 @@ static void tabulate_physical(mot_model *m)
             const size_t js = j < (size_t)j_lo ? (size_t)j_lo : j > (size_t)j_hi ? (size_t)j_hi : j;
             for (size_t a = 0; js != j && a < sizeof arr / sizeof arr[0]; a++)
                 arr[a][i * m->nt + j] = arr[a][i * m->nt + js];
+            const size_t k = i * m->nt + j;
+            const double drive[MOT_DRIVE_N] = {m->loss[k], m->cur[k], m->mod[k], m->pf[k]};
+            memcpy(m->drive + k * MOT_DRIVE_N, drive, sizeof drive);
         }
         mot_point idle;
         m->ops->idle(m, m->w[i], &idle);
@@ -489,6 +503,7 @@ void mot_model_free(mot_model *m)
     free(m->cur);
     free(m->mod);
     free(m->pf);
+    free(m->drive);
     free(m->idle_loss);
     free(m->idle);
     free(m);
@@ -596,19 +611,22 @@ static ev_status eval_row(const mot_model *m, const mot_row *row, double torque_
                           "operating point %.1f N m at %.1f rad/s "
                           "is outside the loss table",
                           t, w);
-    p.loss_w = bilinear(m->loss, m->nt, i, j, u, v);
     if (m->spec.kind == MOT_LOSS_TABLE) {
+        p.loss_w = bilinear(m->loss, m->nt, i, j, u, v);
         p.copper_w = p.loss_w;
         estimate_electrical(m, w, t, t >= 0.0 ? t_max : t_min, &p);
     } else {
+        double q[MOT_DRIVE_N];
+        bilinear_drive(m->drive, m->nt, i, j, u, v, q);
+        p.loss_w = q[0];
         if (split) {
             p.copper_w = bilinear(m->cu, m->nt, i, j, u, v);
             p.iron_w = bilinear(m->fe, m->nt, i, j, u, v);
             p.mech_w = bilinear(m->mech, m->nt, i, j, u, v);
         }
-        p.current_peak_a = bilinear(m->cur, m->nt, i, j, u, v);
-        p.modulation_index = bilinear(m->mod, m->nt, i, j, u, v);
-        p.power_factor = ev_fmax(-1.0, ev_fmin(1.0, bilinear(m->pf, m->nt, i, j, u, v)));
+        p.current_peak_a = q[1];
+        p.modulation_index = q[2];
+        p.power_factor = ev_fmax(-1.0, ev_fmin(1.0, q[3]));
         p.inverter_active = true;
         p.feasible = true;
     }

@@ -55,6 +55,8 @@ typedef struct mot_tech_ops {
 MOT_TECH_LIST(MOT_TECH_OPS_DECL)
 #undef MOT_TECH_OPS_DECL
 
+#define MOT_DRIVE_N 4 /* quantities in mot_model.drive */
+
 struct mot_model {
     mot_spec spec;
     const mot_tech_ops *ops; /* physical models: the technology's operations, else NULL */
@@ -65,10 +67,12 @@ struct mot_model {
     size_t nw, nt;
     double *w, *t;                                  /* axes */
     double *loss, *cu, *fe, *mech, *cur, *mod, *pf; /* [nw * nt]; cu.. only for physical */
-    double *idle_loss;                              /* [nw] */
-    mot_point *idle;                                /* [nw] physical idle points */
-    bool uniform;                                   /* physical grids: index by division */
-    int n_neg;                                      /* torque points below zero (uniform) */
+    double *drive; /* physical: loss, cur, mod, pf of each node side by side [nw * nt * 4], what a
+                    * drivetrain's every evaluation reads: one place in memory per node */
+    double *idle_loss; /* [nw] */
+    mot_point *idle;   /* [nw] physical idle points */
+    bool uniform;      /* physical grids: index by division */
+    int n_neg;         /* torque points below zero (uniform) */
 };
 
 /* Shared pieces of the physical models. */

@@ -77,9 +77,8 @@ static double bench_drivetrains(void)
         const double t_eval = now_s() - t0;
         printf("drivetrain loss evaluation, %-27s %6.1f ns   (model built in %.2f ms%s)\n",
                cases[c].name, t_eval / (double)n * 1e9, t_build * 1e3,
-               cases[c].kind == MOT_LOSS_PHYSICAL && cases[c].tech != MOT_SRM
-                   ? "; goal <= 1 ms"
-                   : "");
+               cases[c].kind == MOT_LOSS_PHYSICAL && cases[c].tech != MOT_SRM ? "; goal <= 1 ms"
+                                                                              : "");
         dt_model_free(d);
     }
     return sink;
