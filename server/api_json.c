@@ -26,7 +26,7 @@ static void put(out_buf *b, const char *s, size_t n)
     if (b->failed)
         return;
     if (b->len + n + 1 > b->cap) {
-        size_t cap = b->cap ? b->cap : 256;
+        size_t cap = b->cap ? b->cap : 16384; /* a simulation's answer: a few reallocations */
         while (cap < b->len + n + 1)
             cap *= 2;
         char *t = realloc(b->s, cap);
@@ -95,10 +95,12 @@ static size_t format_g(bool neg, const char *digits, int n, int x, int precision
  * nearest 16 digits may not read back). */
 size_t api_json_number(double d, char out[32])
 {
-    if (!isfinite(d))
-        return (size_t)snprintf(out, 32, "null");
-    if (d == 0.0)
-        return (size_t)snprintf(out, 32, signbit(d) ? "-0" : "0");
+    if (!isfinite(d) || d == 0.0) { /* the commonest number of an answer (empty bins) is 0 */
+        const char *w = !isfinite(d) ? "null" : signbit(d) ? "-0" : "0";
+        const size_t n = strlen(w);
+        memcpy(out, w, n + 1);
+        return n;
+    }
     char dig[18];
     int point = 0;
     const int n = api_dtoa_shortest(d, dig, &point);

@@ -217,6 +217,12 @@ static void numbers_print_in_their_shortest_round_trip_form(void)
     CHECK(!strcmp(b, "1e+300"));
     api_json_number(-1.5e-7, b);
     CHECK(!strcmp(b, "-1.5e-07"));
+    /* zero keeps its sign; what JSON cannot write is null; the length returned is strlen */
+    CHECK(api_json_number(0.0, b) == 1 && !strcmp(b, "0"));
+    CHECK(api_json_number(-0.0, b) == 2 && !strcmp(b, "-0"));
+    CHECK(api_json_number(NAN, b) == 4 && !strcmp(b, "null"));
+    CHECK(api_json_number(-HUGE_VAL, b) == 4 && !strcmp(b, "null"));
+    CHECK(api_json_number(0.288, b) == 5);
 }
 
 static void every_bad_spec_names_its_json_path(void)
