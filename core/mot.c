@@ -247,19 +247,18 @@ static bool alloc_table(mot_model *m, size_t nw, size_t nt, bool physical)
     m->nt = nt;
     m->w = alloc_doubles(nw);
     m->t = alloc_doubles(nt);
-    m->loss = alloc_doubles(nw * nt);
     m->idle_loss = alloc_doubles(nw);
-    bool ok = m->w && m->t && m->loss && m->idle_loss;
-    if (physical) {
+    bool ok = m->w && m->t && m->idle_loss;
+    if (physical) { /* the loss in drive, with what the inverter needs; its split apart */
+        m->drive = alloc_doubles(nw * nt * MOT_DRIVE_N);
         m->cu = alloc_doubles(nw * nt);
         m->fe = alloc_doubles(nw * nt);
         m->mech = alloc_doubles(nw * nt);
-        m->cur = alloc_doubles(nw * nt);
-        m->mod = alloc_doubles(nw * nt);
-        m->pf = alloc_doubles(nw * nt);
-        m->drive = alloc_doubles(nw * nt * MOT_DRIVE_N);
         m->idle = calloc(nw, sizeof *m->idle);
-        ok = ok && m->cu && m->fe && m->mech && m->cur && m->mod && m->pf && m->drive && m->idle;
+        ok = ok && m->drive && m->cu && m->fe && m->mech && m->idle;
+    } else {
+        m->loss = alloc_doubles(nw * nt);
+        ok = ok && m->loss;
     }
     return ok;
 }
@@ -297,23 +296,23 @@ static void tabulate_physical(mot_model *m)
                 mot_point p;
                 m->ops->solve(m, m->w[i], m->t[j], hint, &p);
                 const size_t k = i * m->nt + (size_t)j;
-                m->loss[k] = p.loss_w;
+                const double drive[MOT_DRIVE_N] = {p.loss_w, p.current_peak_a, p.modulation_index,
+                                                   p.power_factor};
+                memcpy(m->drive + k * MOT_DRIVE_N, drive, sizeof drive);
                 m->cu[k] = p.copper_w;
                 m->fe[k] = p.iron_w;
                 m->mech[k] = p.mech_w;
-                m->cur[k] = p.current_peak_a;
-                m->mod[k] = p.modulation_index;
-                m->pf[k] = p.power_factor;
             }
         }
-        double *const arr[] = {m->loss, m->cu, m->fe, m->mech, m->cur, m->mod, m->pf};
+        double *const arr[] = {m->cu, m->fe, m->mech};
         for (size_t j = 0; j < m->nt; j++) {
             const size_t js = j < (size_t)j_lo ? (size_t)j_lo : j > (size_t)j_hi ? (size_t)j_hi : j;
-            for (size_t a = 0; js != j && a < sizeof arr / sizeof arr[0]; a++)
+            if (js == j)
+                continue;
+            for (size_t a = 0; a < sizeof arr / sizeof arr[0]; a++)
                 arr[a][i * m->nt + j] = arr[a][i * m->nt + js];
-            const size_t k = i * m->nt + j;
-            const double drive[MOT_DRIVE_N] = {m->loss[k], m->cur[k], m->mod[k], m->pf[k]};
-            memcpy(m->drive + k * MOT_DRIVE_N, drive, sizeof drive);
+            memcpy(m->drive + (i * m->nt + j) * MOT_DRIVE_N,
+                   m->drive + (i * m->nt + js) * MOT_DRIVE_N, MOT_DRIVE_N * sizeof *m->drive);
         }
         mot_point idle;
         m->ops->idle(m, m->w[i], &idle);
@@ -500,9 +499,6 @@ void mot_model_free(mot_model *m)
     free(m->cu);
     free(m->fe);
     free(m->mech);
-    free(m->cur);
-    free(m->mod);
-    free(m->pf);
     free(m->drive);
     free(m->idle_loss);
     free(m->idle);

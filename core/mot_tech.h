@@ -65,10 +65,12 @@ struct mot_model {
     double est_current_max_a; /* table/polynomial: inverter current at the envelope */
     /* a table: measured (MOT_LOSS_TABLE) or tabulated physical model */
     size_t nw, nt;
-    double *w, *t;                                  /* axes */
-    double *loss, *cu, *fe, *mech, *cur, *mod, *pf; /* [nw * nt]; cu.. only for physical */
-    double *drive; /* physical: loss, cur, mod, pf of each node side by side [nw * nt * 4], what a
-                    * drivetrain's every evaluation reads: one place in memory per node */
+    double *w, *t;          /* axes */
+    double *loss;           /* [nw * nt] a measured table's */
+    double *cu, *fe, *mech; /* [nw * nt] a physical model's loss split */
+    double *drive; /* physical: loss, current, modulation index and power factor of each node side
+                    * by side [nw * nt * MOT_DRIVE_N], what a drivetrain's every evaluation reads:
+                    * one place in memory per node */
     double *idle_loss; /* [nw] */
     mot_point *idle;   /* [nw] physical idle points */
     bool uniform;      /* physical grids: index by division */
