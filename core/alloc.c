@@ -47,7 +47,7 @@ static double row_env(const alloc_axle *a, const dt_row *row, bool braking)
     if (!a->dt)
         return 0.0;
     const double t = braking ? row->wheel_min_nm : row->wheel_max_nm;
-    return ev_fmin(a->shared ? 0.5 * t : t, HUGE_VAL);
+    return ev_fmin(a->shared ? 0.5 * t : t, HUGE_VAL); /* as wheel_env without a cap */
 }
 
 static void side_envelopes(const alloc_vehicle *v, double speed, bool braking, side_env *out)
@@ -164,18 +164,23 @@ static double side_max(const alloc_vehicle *v, const side_env *env, double lo_ex
     return t;
 }
 
-double alloc_side_torque_max_nm(const alloc_vehicle *v, double speed_m_s)
+/* The envelopes alone (no drivetrain rows: nothing is evaluated). */
+static double side_torque_limit(const alloc_vehicle *v, double speed_m_s, bool braking)
 {
     side_env e;
-    side_envelopes(v, speed_m_s, false, &e);
+    e.front = wheel_env(&v->front, speed_m_s, braking, HUGE_VAL);
+    e.rear = wheel_env(&v->rear, speed_m_s, braking, HUGE_VAL);
     return side_max(v, &e, 0.0, &NO_CAPS);
+}
+
+double alloc_side_torque_max_nm(const alloc_vehicle *v, double speed_m_s)
+{
+    return side_torque_limit(v, speed_m_s, false);
 }
 
 double alloc_side_torque_min_nm(const alloc_vehicle *v, double speed_m_s)
 {
-    side_env e;
-    side_envelopes(v, speed_m_s, true, &e);
-    return side_max(v, &e, 0.0, &NO_CAPS);
+    return side_torque_limit(v, speed_m_s, true);
 }
 
 /* ---------- a speed row's wheel losses, tabulated for building a map ---------- */
