@@ -14,15 +14,16 @@ typedef double (*ev_scalar_fn)(const void *ctx, double x);
 
 /* fmin and fmax as C defines them (a NaN argument gives the other one), inlined: the library's
  * are calls through the PLT, a few percent of a simulation step. Equal arguments give b, as
- * glibc's minsd/maxsd do. */
+ * glibc's minsd/maxsd do. A NaN a needs no test of its own: a < b and a > b are false, so b
+ * comes out (one comparison fewer, the same answers: tests/core/test_num.c). */
 static inline double ev_fmin(double a, double b)
 {
-    return a != a ? b : (b != b ? a : (a < b ? a : b));
+    return b != b ? a : (a < b ? a : b);
 }
 
 static inline double ev_fmax(double a, double b)
 {
-    return a != a ? b : (b != b ? a : (a > b ? a : b));
+    return b != b ? a : (a > b ? a : b);
 }
 
 /* |(a, b)|: hypot without its guards against overflow and underflow, which cost a tenth of a
