@@ -78,8 +78,8 @@ static ev_status wheel_loss(const alloc_axle *a, const dt_row *row, double tau, 
     const ev_status st = dt_eval_row(row, k * tau, tau == 0.0 ? DT_IDLE : DT_ACTIVE, dc_v, &p, err);
     if (st != EV_OK)
         return st;
-    *out = (wheel_eval){p.loss_w * per, p.power_elec_w * per, p.motor_w * per,
-                        p.inverter_w * per, p.gearbox_w * per};
+    *out = (wheel_eval){p.loss_w * per, p.power_elec_w * per, p.motor_w * per, p.inverter_w * per,
+                        p.gearbox_w * per};
     return EV_OK;
 }
 

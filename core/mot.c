@@ -263,7 +263,14 @@ static bool alloc_table(mot_model *m, size_t nw, size_t nt, bool physical)
     return ok;
 }
 
-/* Evaluate the physical model on a grid: speeds 0..w_max, torques across both envelopes. */
+/* The table's torque axis at speed w minus the shaft torque (mot_tech_ops.torque_shift). */
+static double torque_shift(const mot_model *m, double w)
+{
+    return m->ops && m->ops->torque_shift ? m->ops->torque_shift(m, w) : 0.0;
+}
+
+/* Evaluate the physical model on a grid: speeds 0..w_max, torques across both envelopes (in the
+ * table's torque: the shaft torque plus the technology's shift at each speed). */
 static void tabulate_physical(mot_model *m)
 {
     const mot_ratings *r = &m->spec.ratings;
@@ -271,22 +278,28 @@ static void tabulate_physical(mot_model *m)
     m->n_neg = PHYS_N_HALF;
     for (size_t i = 0; i < m->nw; i++)
         m->w[i] = r->max_speed_rad_s * (double)i / (double)(m->nw - 1);
+    /* the shift grows with speed: the top of the axis covers the envelope's top at w_max too */
+    const double top = r->peak_torque_nm + ev_fmax(torque_shift(m, m->w[m->nw - 1]), 0.0);
     for (int j = 0; j < (int)m->nt; j++)
         m->t[j] = j < PHYS_N_HALF
                       ? -r->generating_scale * r->peak_torque_nm * (PHYS_N_HALF - j) / PHYS_N_HALF
-                      : r->peak_torque_nm * (j - PHYS_N_HALF) / PHYS_N_HALF;
-    const int n0 = PHYS_N_HALF; /* the T = 0 column */
+                      : top * (j - PHYS_N_HALF) / PHYS_N_HALF;
+    const int n0 = PHYS_N_HALF; /* the table's zero torque column */
     for (size_t i = 0; i < m->nw; i++) {
+        const double shift = torque_shift(m, m->w[i]);
         /* Only the nodes of cells an in-envelope point can fall in: up to the first node past
          * the envelope on each side, at the speed of the cell to the left (the envelope only
          * narrows with speed). The nodes beyond repeat the last one solved: no lookup inside
          * the envelope reads them, and solving them (past what the machine can give, so the
          * costliest points) was a third of the build. */
-        const double lim = mot_torque_max_nm(m, m->w[i > 0 ? i - 1 : 0]);
+        const size_t i_lo = i > 0 ? i - 1 : 0, i_hi = i + 1 < m->nw ? i + 1 : i;
+        const double lim = mot_torque_max_nm(m, m->w[i_lo]);
+        const double lim_hi = lim + torque_shift(m, m->w[i_hi]); /* the cells on both sides */
+        const double lim_lo = -r->generating_scale * lim + torque_shift(m, m->w[i_lo]);
         int j_lo = n0, j_hi = n0;
-        while (j_hi + 1 < (int)m->nt && m->t[j_hi] < lim)
+        while (j_hi + 1 < (int)m->nt && m->t[j_hi] < lim_hi)
             j_hi++;
-        while (j_lo > 0 && m->t[j_lo] > -r->generating_scale * lim)
+        while (j_lo > 0 && m->t[j_lo] > lim_lo)
             j_lo--;
         /* outwards from T = 0 on each side, each node starting from its neighbour's solution */
         for (int side = 0; side < 2; side++) {
@@ -294,7 +307,7 @@ static void tabulate_physical(mot_model *m)
             const int step = side ? -1 : 1, last = side ? j_lo : j_hi;
             for (int j = side ? n0 - 1 : n0; side ? j >= last : j <= last; j += step) {
                 mot_point p;
-                m->ops->solve(m, m->w[i], m->t[j], hint, &p);
+                m->ops->solve(m, m->w[i], m->t[j] - shift, hint, &p);
                 const size_t k = i * m->nt + (size_t)j;
                 const double drive[MOT_DRIVE_N] = {p.loss_w, p.current_peak_a, p.modulation_index,
                                                    p.power_factor};
@@ -572,6 +585,7 @@ void mot_row_at(const mot_model *m, double speed_rad_s, mot_row *out)
     *out = (mot_row){.w = w, .t_max = t_max, .t_min = m->spec.ratings.generating_scale * t_max};
     const bool tabulated = m->spec.kind == MOT_LOSS_TABLE || (m->ops && m->ops->tabulated);
     out->in_table = tabulated && locate_speed(m, w, &out->i, &out->u);
+    out->t_shift = m->spec.kind == MOT_LOSS_PHYSICAL && out->in_table ? torque_shift(m, w) : 0.0;
 }
 
 static ev_status eval_row(const mot_model *m, const mot_row *row, double torque_nm, bool split,
@@ -602,7 +616,7 @@ static ev_status eval_row(const mot_model *m, const mot_row *row, double torque_
     const double u = row->u;
     size_t j;
     double v;
-    if (!row->in_table || !locate_torque(m, t, &j, &v))
+    if (!row->in_table || !locate_torque(m, t + row->t_shift, &j, &v))
         return ev_err_set(err, EV_ERANGE, "torque_nm",
                           "operating point %.1f N m at %.1f rad/s "
                           "is outside the loss table",

@@ -168,6 +168,7 @@ typedef struct mot_row {
     bool in_table;       /* the speed lies on the table's speed axis (tabulated models) */
     size_t i;            /* its speed cell and the weight of the cell's upper speed */
     double u;
+    double t_shift; /* the table's torque minus the shaft torque there (a physical model's) */
 } mot_row;
 
 void mot_row_at(const mot_model *m, double speed_rad_s, mot_row *out);

@@ -61,6 +61,12 @@ static double im_objective(const void *ctx, double log_id)
            scale * (ev_fmax(v, 0.0) * ev_fmax(v, 0.0) + ev_fmax(i, 0.0) * ev_fmax(i, 0.0));
 }
 
+/* Friction torque: what the electromagnetic torque exceeds the shaft torque by (im_solve). */
+static double im_torque_shift(const mot_model *m, double w)
+{
+    return w > 0.0 ? mot_mech_loss_w(&m->phys, w) / w : 0.0;
+}
+
 static void im_solve(const mot_model *m, double w, double torque_nm, double *hint, mot_point *out)
 {
     const mot_physical *ph = &m->phys;
@@ -69,7 +75,7 @@ static void im_solve(const mot_model *m, double w, double torque_nm, double *hin
     const double p_mech = mot_mech_loss_w(ph, w);
     /* Friction is a torque on the rotor; the stator iron loss (at the supply frequency, which
      * is the slip frequency at standstill) is supplied electrically. */
-    c.t_em = torque_nm + (w > 0.0 ? p_mech / w : 0.0);
+    c.t_em = torque_nm + im_torque_shift(m, w); /* p_mech / w */
     const double lo = log(0.01 * ph->i_d_rated_a), hi = log(ph->i_d_rated_a);
     /* Brent: parabolic steps on the smooth loss, golden ones at the limits' kinks; from a
      * nearby point's flux (hint: log i_d, 1), first within +-0.1 of it, the whole range when
@@ -150,6 +156,7 @@ const mot_tech_ops mot_im_ops = {
     .derive = derive_im,
     .solve = im_solve,
     .idle = mot_idle_unexcited,
+    .torque_shift = im_torque_shift,
     .tabulated = true,
     .idle_tabulated = false,
     .params = params,

@@ -45,6 +45,10 @@ typedef struct mot_tech_ops {
     void (*solve)(const mot_model *m, double w, double torque_nm, double *hint, mot_point *out);
     /* Idle at speed: no torque demanded. */
     void (*idle)(const mot_model *m, double w, mot_point *out);
+    /* The table's torque axis at speed w is the shaft torque plus this (NULL: plus 0), so that
+     * a node lies where the loss has a kink off T = 0: the IM's loss-minimising flux makes its
+     * loss a V in the electromagnetic torque, with its point at T = -T_friction(w). */
+    double (*torque_shift)(const mot_model *m, double w);
     bool tabulated;               /* solve is costly: tabulated on the model's grid at creation */
     bool idle_tabulated;          /* idle too (else evaluated directly at every call) */
     const mot_param_desc *params; /* derived parameters to report, and to take directly */

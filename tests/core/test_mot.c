@@ -418,10 +418,13 @@ static void tabulation_error_stays_within_its_documented_bound(void)
         printf("  technology %d tabulated: loss error median %.2e, 99th percentile %.2e, max "
                "%.2e relative; max %.1f W absolute\n",
                tech, rel[n / 2], rel[n * 99 / 100], rel[n - 1], worst_abs);
-        const bool pmsm = tech == MOT_PMSM; /* measured: 19 W (PMSM), 34 W (IM) */
+        /* measured: p99 4.5e-3 (PMSM), 2.6e-3 (IM, its table's zero column on the V's point at
+         * zero electromagnetic torque; 2.3e-2 with the column at zero shaft torque); at most
+         * 19 W (PMSM), 10 W (IM) */
+        const bool pmsm = tech == MOT_PMSM;
         CHECK(rel[n / 2] < 1e-3);
-        CHECK(rel[n * 99 / 100] < (pmsm ? 0.006 : 0.03));
-        CHECK(worst_abs < (pmsm ? 0.0004 : 0.0006) * s.ratings.peak_power_w); /* 32 W, 48 W */
+        CHECK(rel[n * 99 / 100] < 0.005); /* the speed issue's 0.5 % */
+        CHECK(worst_abs < (pmsm ? 0.0004 : 0.0002) * s.ratings.peak_power_w); /* 32 W, 16 W */
         mot_model_free(m);
     }
 }
