@@ -248,7 +248,7 @@ static double wheel_table_loss(const wheel_table *t, double tau)
     if (tau == 0.0)
         return t->idle_w;
     const double x = ev_fmin(fabs(tau) / t->env, 1.0);
-    const int j = (int)ev_fmin(floor(ROW_N * sqrt(x)), ROW_N - 1);
+    const int j = (int)ev_cell_index(ROW_N * sqrt(x), ROW_N - 1); /* x in [0, 1] */
     const double x0 = node_x(j), h = node_x(j + 1) - x0;
     const double u = ev_fmin(ev_fmax((x - x0) / h, 0.0), 1.0), u2 = u * u, u3 = u2 * u;
     return (2 * u3 - 3 * u2 + 1) * t->loss[j] + (u3 - 2 * u2 + u) * h * t->slope[j] +
@@ -695,8 +695,7 @@ double alloc_map_r(const alloc_map *m, double speed_m_s, double tau_nm)
         return NAN;
     const double fi = speed_m_s / v_end * (double)(m->n_speed - 1);
     const double fj = sqrt(fabs(tau_nm) / fabs(t_end)) * (double)(m->n_torque - 1);
-    const size_t i = (size_t)ev_fmin(floor(fi), (double)(m->n_speed - 2));
-    const size_t j = (size_t)ev_fmin(floor(fj), (double)(m->n_torque - 2));
+    const size_t i = ev_cell_index(fi, m->n_speed - 2), j = ev_cell_index(fj, m->n_torque - 2);
     const double u = fi - (double)i;
     const double w = (fabs(tau_nm) - fabs(ax[j])) / (fabs(ax[j + 1]) - fabs(ax[j]));
     const double c[4] = {r[i * m->n_torque + j], r[i * m->n_torque + j + 1],
@@ -741,7 +740,7 @@ bool alloc_map_ca_single_axle(const alloc_map *m, double speed_m_s, double tau_n
     const double *sw = braking ? m->tau_sw_braking_nm : m->tau_sw_traction_nm;
     const double v_end = m->speed_m_s[m->n_speed - 1];
     const double fi = ev_fmin(ev_fmax(speed_m_s / v_end, 0.0), 1.0) * (double)(m->n_speed - 1);
-    const size_t i = (size_t)ev_fmin(floor(fi), (double)(m->n_speed - 2));
+    const size_t i = ev_cell_index(fi, m->n_speed - 2);
     const double u = fi - (double)i;
     if (reg[i] == ALLOC_SWITCH && reg[i + 1] == ALLOC_SWITCH)
         return fabs(tau_nm) < fabs((1 - u) * sw[i] + u * sw[i + 1]);

@@ -38,6 +38,13 @@ static inline double ev_norm(double a, double b)
  * x[k] <= at, by bisection; 0 below x[0], n - 1 from x[n - 1] on (callers clamp to n - 2). */
 size_t ev_table_cell(const double *x, size_t n, double at);
 
+/* min(floor(f), last) for f >= 0 as a cell index (NaN and +inf: last), by truncation: floor
+ * is a library call on the baseline x86-64 target, truncation one instruction. */
+static inline size_t ev_cell_index(double f, size_t last)
+{
+    return f < (double)last ? (size_t)f : last;
+}
+
 /* The same cell, trying the cell `hint` first (a state that moves a little each step stays in
  * its cell most of the time): the same answer as ev_table_cell for any hint. */
 static inline size_t ev_table_cell_from(const double *x, size_t n, double at, size_t hint)

@@ -111,6 +111,12 @@ int main(void)
     CHECK(ev_table_cell(xs, 7, 0.89) == 4 && ev_table_cell(xs, 7, 0.95) == 5);
     CHECK(ev_table_cell(xs, 7, 1.0) == 6 && ev_table_cell(xs, 7, 2.0) == 6);
     CHECK(ev_table_cell(xs, 7, NAN) == 0);
+    /* cell indices by truncation: floor capped at the last cell, NaN and +inf the last */
+    const double fs[] = {0.0, 0.25, 0.999999, 1.0, 1.5, 2.0, 2.999, 3.0, 7.5, 1e300, HUGE_VAL, NAN};
+    for (size_t k = 0; k < sizeof fs / sizeof fs[0]; k++) {
+        const size_t want = isnan(fs[k]) ? 3 : (size_t)ev_fmin(floor(fs[k]), 3.0);
+        CHECK(ev_cell_index(fs[k], 3) == want);
+    }
     /* from a hint: the same cell whatever the hint, right or wrong, inside the table or past it */
     const double ats[] = {-0.5, 0.0, 0.05, 0.1, 0.3, 0.5, 0.89, 0.9, 0.95, 1.0, 2.0, NAN};
     for (size_t a = 0; a < sizeof ats / sizeof ats[0]; a++)
