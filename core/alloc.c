@@ -279,15 +279,6 @@ static double loss_fn(const void *c, double r)
     return loss_at(c, r);
 }
 
-static void consider(const r_ctx *c, double r, double *best_r, double *best_l)
-{
-    const double l = loss_at(c, r);
-    if (l < *best_l) {
-        *best_l = l;
-        *best_r = r;
-    }
-}
-
 /* Global minimum on [lo, hi]: scan, keep ED and SA, refine between the best scan point's
  * neighbours by Brent's method (about 18 evaluations: through tabulated motor maps the loss is
  * only piecewise smooth in r, so parabolic steps help less than on a smooth function). */
@@ -298,9 +289,15 @@ static double minimise(const r_ctx *c, double lo, double hi, double *loss_out)
         *loss_out = loss_at(c, lo);
         return lo;
     }
+    /* ED and the primary alone are looked at after the refinement; where a scan point is
+     * either (the scan's ends are the interval's), its loss is taken from the scan */
+    const double r1 = ev_fmin(ev_fmax(alloc_single_axle_r(c->v), lo), hi);
+    double l_ed = NAN, l1 = NAN;
     int best_k = 0;
     for (int k = 0; k <= SCAN_N; k++) {
         const double r = lo + (hi - lo) * k / SCAN_N, l = loss_at(c, r);
+        l_ed = r == 0.5 ? l : l_ed;
+        l1 = r == r1 ? l : l1;
         if (l < best_l) {
             best_l = l;
             best_r = r;
@@ -315,11 +312,17 @@ static double minimise(const r_ctx *c, double lo, double hi, double *loss_out)
         best_l = l_refined;
         best_r = r_refined;
     }
-    if (0.5 >= lo && 0.5 <= hi)
-        consider(c, 0.5, &best_r, &best_l);
+    if (0.5 >= lo && 0.5 <= hi) {
+        if (isnan(l_ed))
+            l_ed = loss_at(c, 0.5);
+        if (l_ed < best_l) {
+            best_l = l_ed;
+            best_r = 0.5;
+        }
+    }
     /* the primary axle alone wins a tie (identical axles: r = 0 and r = 1 lose the same) */
-    const double r1 = ev_fmin(ev_fmax(alloc_single_axle_r(c->v), lo), hi);
-    const double l1 = loss_at(c, r1);
+    if (isnan(l1))
+        l1 = loss_at(c, r1);
     if (l1 <= best_l * (1.0 + 1e-12)) {
         best_l = ev_fmin(l1, best_l);
         best_r = r1;
