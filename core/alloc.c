@@ -282,9 +282,16 @@ static double loss_fn(const void *c, double r)
 /* Global minimum on [lo, hi]: scan, keep ED and SA, refine between the best scan point's
  * neighbours by Brent's method (about 18 evaluations: through tabulated motor maps the loss is
  * only piecewise smooth in r, so parabolic steps help less than on a smooth function). */
-static double minimise(const r_ctx *c, double lo, double hi, double *loss_out)
+/* The losses at ED and at the primary axle alone that a minimisation looked at (NaN: not). */
+typedef struct r_known {
+    double ed, primary;
+} r_known;
+
+static double minimise(const r_ctx *c, double lo, double hi, double *loss_out, r_known *known)
 {
     double best_r = lo, best_l = HUGE_VAL;
+    if (known)
+        *known = (r_known){NAN, NAN};
     if (hi - lo <= 1e-12) {
         *loss_out = loss_at(c, lo);
         return lo;
@@ -327,20 +334,24 @@ static double minimise(const r_ctx *c, double lo, double hi, double *loss_out)
         best_l = ev_fmin(l1, best_l);
         best_r = r1;
     }
+    if (known)
+        *known = (r_known){l_ed, l1};
     *loss_out = best_l;
     return best_r;
 }
 
 /* The optimum r on [lo, hi] (a feasible interval) and its loss. */
 static double optimum_in(const alloc_vehicle *v, const row_tables *rows, const side_env *env,
-                         double tau, double lo, double hi, double *loss_out)
+                         double tau, double lo, double hi, double *loss_out, r_known *known)
 {
     const r_ctx c = {v, env, tau, rows};
     if (tau == 0.0) { /* both drivetrains idle whatever r is: the lowest feasible r */
+        if (known)
+            *known = (r_known){NAN, NAN};
         *loss_out = loss_at(&c, lo);
         return lo;
     }
-    return minimise(&c, lo, hi, loss_out);
+    return minimise(&c, lo, hi, loss_out, known);
 }
 
 /* alloc_optimum with the losses from a row's tables (rows not NULL) or exact. */
@@ -361,7 +372,7 @@ static ev_status optimum_at(const alloc_vehicle *v, const row_tables *rows, doub
         return EV_OK;
     }
     double l;
-    const double r = optimum_in(v, rows, &env, tau_nm, lo, hi, &l);
+    const double r = optimum_in(v, rows, &env, tau_nm, lo, hi, &l, NULL);
     *r_out = r;
     if (loss_w_out)
         *loss_w_out = l;
@@ -390,13 +401,16 @@ static ev_status map_node_r(const alloc_vehicle *v, const row_tables *rows, doub
         *r_out = lo;
         return EV_OK;
     }
-    double l_tab; /* the tables' loss at their optimum */
-    double r = optimum_in(v, rows, &env, tau, lo, hi, &l_tab);
+    double l_tab; /* the tables' loss at their optimum, and at ED and the primary alone */
+    r_known tab_at;
+    double r = optimum_in(v, rows, &env, tau, lo, hi, &l_tab, &tab_at);
     const bool ed_ok = 0.5 >= lo && 0.5 <= hi;
     const double r1 = ev_fmin(ev_fmax(alloc_single_axle_r(v), lo), hi);
     const r_ctx tab = {v, &env, tau, rows}, c = {v, &env, tau, NULL};
     const double near = l_tab * (1.0 + 1e-3);
-    if ((!ed_ok || loss_at(&tab, 0.5) > near) && loss_at(&tab, r1) > near) {
+    const double tab_1 = isnan(tab_at.primary) ? loss_at(&tab, r1) : tab_at.primary;
+    const double tab_ed = !ed_ok ? HUGE_VAL : isnan(tab_at.ed) ? loss_at(&tab, 0.5) : tab_at.ed;
+    if ((!ed_ok || tab_ed > near) && tab_1 > near) {
         *r_out = r;
         return EV_OK;
     }
@@ -803,7 +817,7 @@ static double strategy_r(const alloc_vehicle *v, const alloc_map *map, alloc_str
     }
     case ALLOC_OPT: {
         double l;
-        return optimum_in(v, NULL, env, tau, lo, hi, &l);
+        return optimum_in(v, NULL, env, tau, lo, hi, &l, NULL);
     }
     case ALLOC_STRATEGY_COUNT:
         break;
