@@ -101,6 +101,21 @@ size_t api_json_number(double d, char out[32])
         memcpy(out, w, n + 1);
         return n;
     }
+    if (fabs(d) < 1e15 && d == (double)(long long)d) { /* an integer: its digits, as %lld */
+        unsigned long long v = (unsigned long long)(d < 0.0 ? -d : d);
+        char rev[20];
+        size_t k = 0, n = 0;
+        do {
+            rev[k++] = (char)('0' + v % 10);
+            v /= 10;
+        } while (v);
+        if (d < 0.0)
+            out[n++] = '-';
+        while (k)
+            out[n++] = rev[--k];
+        out[n] = '\0';
+        return n;
+    }
     char dig[18];
     int point = 0;
     const int n = api_dtoa_shortest(d, dig, &point);

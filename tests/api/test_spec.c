@@ -223,6 +223,13 @@ static void numbers_print_in_their_shortest_round_trip_form(void)
     CHECK(api_json_number(NAN, b) == 4 && !strcmp(b, "null"));
     CHECK(api_json_number(-HUGE_VAL, b) == 4 && !strcmp(b, "null"));
     CHECK(api_json_number(0.288, b) == 5);
+    /* integers below 1e15 as their digits (%lld), from 1e15 on as %.15g's exponent form */
+    CHECK(api_json_number(17.0, b) == 2 && !strcmp(b, "17"));
+    CHECK(api_json_number(-3600.0, b) == 5 && !strcmp(b, "-3600"));
+    CHECK(api_json_number(999999999999999.0, b) == 15 && !strcmp(b, "999999999999999"));
+    CHECK(api_json_number(-123456789012345.0, b) == 16 && !strcmp(b, "-123456789012345"));
+    CHECK(api_json_number(1e15, b) == 5 && !strcmp(b, "1e+15"));
+    CHECK(api_json_number(4503599627370497.0, b) == 16 && !strcmp(b, "4503599627370497"));
 }
 
 static void every_bad_spec_names_its_json_path(void)
