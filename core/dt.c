@@ -208,7 +208,8 @@ ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, d
                           "wheel torque %.1f N m at %.2f m/s "
                           "is outside the drivetrain envelope [-%.1f, %.1f]",
                           wheel_torque_nm, speed_m_s, t_min, t_max);
-    dt_point p = {.motor_speed_rad_s = row->motor_speed_rad_s};
+    dt_point p; /* every field is written below (the motor's point whole by mot_eval_row) */
+    p.motor_speed_rad_s = row->motor_speed_rad_s;
     gbx_input_torque(&d->spec.gearbox, wheel_torque_nm, row->wheel_speed_rad_s, &p.motor_torque_nm,
                      &p.gearbox_w);
     /* Rounding at the envelope edge: keep the motor torque inside the motor's envelope. */
