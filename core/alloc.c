@@ -25,13 +25,19 @@ typedef struct caps {
 
 static const caps NO_CAPS = {HUGE_VAL, HUGE_VAL};
 
-/* The largest torque at one wheel of the axle: its drivetrain's envelope within the cap. */
-static double wheel_env(const alloc_axle *a, double v, bool braking, double cap)
+/* One wheel's share of its axle's drivetrain envelope t (a NaN reads as no limit). */
+static double per_wheel(const alloc_axle *a, double t)
+{
+    return ev_fmin(a->shared ? 0.5 * t : t, HUGE_VAL);
+}
+
+/* The largest torque at one wheel of the axle, traction or braking (0: no drivetrain). */
+static double wheel_env(const alloc_axle *a, double v, bool braking)
 {
     if (!a->dt)
         return 0.0;
-    const double t = braking ? dt_wheel_torque_min_nm(a->dt, v) : dt_wheel_torque_max_nm(a->dt, v);
-    return ev_fmin(a->shared ? 0.5 * t : t, cap);
+    return per_wheel(a,
+                     braking ? dt_wheel_torque_min_nm(a->dt, v) : dt_wheel_torque_max_nm(a->dt, v));
 }
 
 /* Both axles at one speed: each drivetrain's row (dt_row_at) and the wheel envelopes,
@@ -42,12 +48,12 @@ typedef struct side_env {
     dt_row front_row, rear_row; /* set where the axle has a drivetrain */
 } side_env;
 
+/* wheel_env from the axle's row. */
 static double row_env(const alloc_axle *a, const dt_row *row, bool braking)
 {
     if (!a->dt)
         return 0.0;
-    const double t = braking ? row->wheel_min_nm : row->wheel_max_nm;
-    return ev_fmin(a->shared ? 0.5 * t : t, HUGE_VAL); /* as wheel_env without a cap */
+    return per_wheel(a, braking ? row->wheel_min_nm : row->wheel_max_nm);
 }
 
 static void side_envelopes(const alloc_vehicle *v, double speed, bool braking, side_env *out)
@@ -168,8 +174,8 @@ static double side_max(const alloc_vehicle *v, const side_env *env, double lo_ex
 static double side_torque_limit(const alloc_vehicle *v, double speed_m_s, bool braking)
 {
     side_env e;
-    e.front = wheel_env(&v->front, speed_m_s, braking, HUGE_VAL);
-    e.rear = wheel_env(&v->rear, speed_m_s, braking, HUGE_VAL);
+    e.front = wheel_env(&v->front, speed_m_s, braking);
+    e.rear = wheel_env(&v->rear, speed_m_s, braking);
     return side_max(v, &e, 0.0, &NO_CAPS);
 }
 
@@ -279,13 +285,14 @@ static double loss_fn(const void *c, double r)
     return loss_at(c, r);
 }
 
-/* Global minimum on [lo, hi]: scan, keep ED and SA, refine between the best scan point's
- * neighbours by Brent's method (about 18 evaluations: through tabulated motor maps the loss is
- * only piecewise smooth in r, so parabolic steps help less than on a smooth function). */
 /* The losses at ED and at the primary axle alone that a minimisation looked at (NaN: not). */
 typedef struct r_known {
     double ed, primary;
 } r_known;
+
+/* Global minimum on [lo, hi]: scan, keep ED and SA, refine between the best scan point's
+ * neighbours by Brent's method (about 18 evaluations: through tabulated motor maps the loss is
+ * only piecewise smooth in r, so parabolic steps help less than on a smooth function). */
 
 static double minimise(const r_ctx *c, double lo, double hi, double *loss_out, r_known *known)
 {
@@ -406,11 +413,10 @@ static ev_status map_node_r(const alloc_vehicle *v, const row_tables *rows, doub
     double r = optimum_in(v, rows, &env, tau, lo, hi, &l_tab, &tab_at);
     const bool ed_ok = 0.5 >= lo && 0.5 <= hi;
     const double r1 = ev_fmin(ev_fmax(alloc_single_axle_r(v), lo), hi);
-    const r_ctx tab = {v, &env, tau, rows}, c = {v, &env, tau, NULL};
+    const r_ctx c = {v, &env, tau, NULL};
     const double near = l_tab * (1.0 + 1e-3);
-    const double tab_1 = isnan(tab_at.primary) ? loss_at(&tab, r1) : tab_at.primary;
-    const double tab_ed = !ed_ok ? HUGE_VAL : isnan(tab_at.ed) ? loss_at(&tab, 0.5) : tab_at.ed;
-    if ((!ed_ok || tab_ed > near) && tab_1 > near) {
+    /* the minimisation looked at both (ED where ed_ok): tau != 0 and hi - lo > 1e-12 here */
+    if ((!ed_ok || tab_at.ed > near) && tab_at.primary > near) {
         *r_out = r;
         return EV_OK;
     }
@@ -1035,8 +1041,8 @@ alloc_axle_id alloc_primary_auto(const alloc_vehicle *v)
         const double speed = ev_kmh_to_m_s(20.0 * kv);
         if (speed >= 0.95 * v_top)
             break;
-        const double env = ev_fmin(wheel_env(&v->front, speed, false, HUGE_VAL),
-                                   wheel_env(&v->rear, speed, false, HUGE_VAL));
+        const double env =
+            ev_fmin(wheel_env(&v->front, speed, false), wheel_env(&v->rear, speed, false));
         for (int kt = 1; kt <= 5; kt++) {
             const double tau = 0.05 * kt * env;
             double lf, lr;

@@ -194,7 +194,7 @@ static bool locate_speed(const mot_model *m, double w, size_t *i, double *u)
         return false;
     if (m->uniform) {
         const double dw = ws[1] - ws[0];
-        *i = min_size((size_t)((w - ws[0]) / dw), m->nw - 2); /* >= 0: truncation is floor */
+        *i = ev_cell_index((w - ws[0]) / dw, m->nw - 2);
     } else {
         *i = min_size(ev_table_cell(ws, m->nw, w), m->nw - 2);
     }
@@ -212,7 +212,7 @@ static bool locate_torque(const mot_model *m, double t, size_t *j, double *v)
         const size_t n_neg = (size_t)m->n_neg;
         const double tn = -ts[0] / m->n_neg, tp = ts[m->nt - 1] / (double)(m->nt - 1 - n_neg);
         const double k = t < 0.0 ? (t - ts[0]) / tn : m->n_neg + t / tp;
-        *j = min_size((size_t)k, m->nt - 2); /* k >= 0: truncation is floor */
+        *j = ev_cell_index(k, m->nt - 2);
     } else {
         *j = min_size(ev_table_cell(ts, m->nt, t), m->nt - 2);
     }
@@ -578,7 +578,6 @@ static double poly_eval(const mot_poly *p, double w, double t)
     return s;
 }
 
-/* mot_eval, with the loss split into its parts when split (else they stay 0). */
 void mot_row_at(const mot_model *m, double speed_rad_s, mot_row *out)
 {
     const double w = speed_rad_s, t_max = mot_torque_max_nm(m, w);
@@ -588,6 +587,7 @@ void mot_row_at(const mot_model *m, double speed_rad_s, mot_row *out)
     out->t_shift = m->spec.kind == MOT_LOSS_PHYSICAL && out->in_table ? torque_shift(m, w) : 0.0;
 }
 
+/* mot_eval on a row, with the loss split into its parts when split (else they stay 0). */
 static ev_status eval_row(const mot_model *m, const mot_row *row, double torque_nm, bool split,
                           mot_point *out, ev_err *err)
 {
