@@ -126,6 +126,23 @@ add_custom_target(dashboard_vendor ALL
   COMMENT "The dashboard's Plotly" VERBATIM)
 target_link_libraries(evtorqued PRIVATE evsrv ev_flags)
 
+# mimalloc for the two programs (docs/architecture.md, dependencies): a request or a batch line
+# allocates about 1200 small cJSON blocks and frees them together, which overflows glibc's small
+# per-thread cache; mimalloc's free lists take them at a fraction of the cost. Sanitizer builds
+# keep their own allocator; without the package the programs use glibc's.
+if(NOT EVTORQUE_SANITIZE)
+  find_package(mimalloc CONFIG QUIET)
+endif()
+if(mimalloc_FOUND)
+  message(STATUS "malloc: mimalloc ${mimalloc_VERSION}")
+  # kept though the link sees no call to it before link-time optimisation (--as-needed)
+  foreach(prog evtorque evtorqued)
+    target_link_libraries(${prog} PRIVATE -Wl,--push-state,--no-as-needed mimalloc -Wl,--pop-state)
+  endforeach()
+else()
+  message(STATUS "malloc: the C library's (libmimalloc-dev not found or a sanitizer build)")
+endif()
+
 # Tests: one executable per core module, the JSON layer, and the CLI contract.
 enable_testing()
 foreach(m num veh perf cyc gbx inv bat mot dt alloc sim siz)

@@ -8,7 +8,7 @@ RUN sh tools/deps.sh build dashboard && make build dashboard
 
 FROM debian:bookworm-slim
 RUN apt-get update \
- && apt-get install -y --no-install-recommends libcjson1 libnettle8 libdouble-conversion3 libmicrohttpd12 libsqlite3-0 curl \
+ && apt-get install -y --no-install-recommends libcjson1 libnettle8 libdouble-conversion3 libmicrohttpd12 libsqlite3-0 libmimalloc2.0 curl \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --home /var/lib/evtorque --create-home evtorque
 COPY --from=build /src/build/evtorqued /src/build/evtorque /usr/local/bin/

@@ -8,7 +8,7 @@
 # As root it installs what is missing; otherwise it prints the exact apt-get line and fails.
 # Usage: deps.sh [build|dashboard|test]... [PACKAGE...]
 set -eu
-BUILD="gcc g++ make cmake pkg-config libcjson-dev nettle-dev libdouble-conversion-dev libmicrohttpd-dev libsqlite3-dev"
+BUILD="gcc g++ make cmake pkg-config libcjson-dev nettle-dev libdouble-conversion-dev libmicrohttpd-dev libsqlite3-dev libmimalloc-dev"
 DASHBOARD=""
 # Node.js and npm, unless already installed (the machine may have its own).
 command -v node >/dev/null 2>&1 || DASHBOARD="$DASHBOARD nodejs"
