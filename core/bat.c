@@ -18,7 +18,8 @@ static double table_interp_from(const double *x, const double *y, size_t n, doub
         return y[n - 1];
     const size_t k = ev_table_cell_from(x, n, at, *cell);
     *cell = k;
-    return y[k] + (at - x[k]) / (x[k + 1] - x[k]) * (y[k + 1] - y[k]);
+    /* the cell's slope from the table alone: its division need not wait for at */
+    return y[k] + (at - x[k]) * ((y[k + 1] - y[k]) / (x[k + 1] - x[k]));
 }
 
 static double table_interp(const double *x, const double *y, size_t n, double at)
@@ -131,12 +132,12 @@ ev_status bat_current_for_power(const bat_params *p, const bat_state *s, double 
     }
     /* The smaller root, written to avoid cancellation: I = 2P / (E + sqrt(disc)). */
     const double i = 2.0 * power_w / (e + sqrt(disc));
-    const double r_rc_pack = p->cells_series * p->rc_resistance_ohm / p->cells_parallel;
-    *out = (bat_point){.current_a = i,
-                       .terminal_v = e - r0 * i,
-                       .ocv_v = ocv,
-                       .loss_w = r0 * i * i +
-                                 (r_rc_pack > 0.0 ? s->v_rc_v * s->v_rc_v / r_rc_pack : 0.0)};
+    double rc_loss = 0.0;
+    if (p->rc_resistance_ohm > 0.0) /* the pack's RC resistor, where there is one */
+        rc_loss =
+            s->v_rc_v * s->v_rc_v / (p->cells_series * p->rc_resistance_ohm / p->cells_parallel);
+    *out = (bat_point){
+        .current_a = i, .terminal_v = e - r0 * i, .ocv_v = ocv, .loss_w = r0 * i * i + rc_loss};
     return EV_OK;
 }
 
@@ -163,7 +164,7 @@ bat_state bat_state_at(const bat_params *p, double soc, double v_rc_v)
 
 void bat_state_step(const bat_params *p, bat_state *s, double current_a, double dt_s)
 {
-    s->soc -= current_a * dt_s / bat_capacity_c(p);
+    s->soc -= current_a * (dt_s / bat_capacity_c(p));
     if (p->rc_resistance_ohm > 0.0) {
         const double r = p->cells_series * p->rc_resistance_ohm / p->cells_parallel;
         const double c = p->cells_parallel * p->rc_capacitance_f / p->cells_series;

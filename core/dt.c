@@ -12,6 +12,9 @@
 struct dt_model {
     dt_spec spec;
     mot_model *motor;
+    /* per vehicle speed: the motor's and the wheel's speeds, and the speed limit, so an
+     * evaluation multiplies where it divided */
+    double motor_per_v, wheel_per_v, speed_max_m_s;
 };
 
 static double drive_loss(const void *ctx, const mot_point *p, double ac_power_w);
@@ -42,6 +45,10 @@ dt_model *dt_model_create(const dt_spec *spec, ev_err *err)
         return NULL;
     }
     d->spec.motor = *mot_model_spec(d->motor);
+    d->motor_per_v = spec->gearbox.ratio / spec->wheel_radius_m;
+    d->wheel_per_v = 1.0 / spec->wheel_radius_m;
+    d->speed_max_m_s =
+        d->spec.motor.ratings.max_speed_rad_s * d->spec.wheel_radius_m / d->spec.gearbox.ratio;
     return d;
 }
 
@@ -65,12 +72,12 @@ const dt_spec *dt_model_spec(const dt_model *d)
 
 double dt_speed_max_m_s(const dt_model *d)
 {
-    return d->spec.motor.ratings.max_speed_rad_s * d->spec.wheel_radius_m / d->spec.gearbox.ratio;
+    return d->speed_max_m_s;
 }
 
 static double motor_speed(const dt_model *d, double speed_m_s)
 {
-    return d->spec.gearbox.ratio * speed_m_s / d->spec.wheel_radius_m;
+    return d->motor_per_v * speed_m_s;
 }
 
 static double spin_torque(const dt_model *d, double w_in)
@@ -127,7 +134,7 @@ static ev_status inverter_loss(const dt_model *d, const mot_point *mp, double ac
     }
     const double v_model = d->spec.motor.dc_voltage_v, v = dc_v > 0.0 ? dc_v : v_model;
     const inv_point pt = {.current_peak_a = mp->current_peak_a,
-                          .modulation_index = ev_fmin(mp->modulation_index * v_model / v, 1.2),
+                          .modulation_index = ev_fmin(mp->modulation_index * (v_model / v), 1.2),
                           .power_factor = ev_fmax(-1.0, ev_fmin(1.0, mp->power_factor)),
                           .dc_voltage_v = v,
                           .ac_power_w = ac_power_w};
@@ -168,7 +175,7 @@ static void row_speeds(const dt_model *d, double speed_m_s, dt_row *out)
     out->d = d;
     out->speed_m_s = speed_m_s;
     out->motor_speed_rad_s = motor_speed(d, speed_m_s);
-    out->wheel_speed_rad_s = speed_m_s / d->spec.wheel_radius_m;
+    out->wheel_speed_rad_s = d->wheel_per_v * speed_m_s;
 }
 
 ev_status dt_eval_at(const dt_model *d, double speed_m_s, double wheel_torque_nm, dt_mode mode,

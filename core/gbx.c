@@ -35,7 +35,7 @@ void gbx_input_torque(const gbx_params *p, double torque_out_nm, double speed_ou
 {
     const double w_in = p->ratio * speed_out_rad_s;
     const double mesh = torque_out_nm >= 0.0 ? 1.0 / p->mesh_efficiency : p->mesh_efficiency;
-    const double t_in = mesh * torque_out_nm / p->ratio + spin_torque(p, w_in);
+    const double t_in = torque_out_nm * (mesh / p->ratio) + spin_torque(p, w_in);
     *torque_in_nm_out = t_in;
     *loss_w_out = t_in * w_in - torque_out_nm * speed_out_rad_s;
 }

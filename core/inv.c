@@ -32,13 +32,17 @@ ev_status inv_params_validate(const inv_params *p, ev_err *err)
 /* Conduction and switching loss of the six switch positions of a bridge. */
 static double bridge_loss_w(const inv_params *p, const inv_point *pt)
 {
+    /* the constant divisors as reciprocals and the parameters' quotient apart from the point's
+     * values: no division waits on the operating point */
     const double i = pt->current_peak_a, mc = pt->modulation_index * pt->power_factor;
-    const double t = p->v_ce0_v * i * (1.0 / (2.0 * EV_PI) + mc / 8.0) +
-                     p->r_ce_ohm * i * i * (1.0 / 8.0 + mc / (3.0 * EV_PI));
-    const double d = p->v_f0_v * i * (1.0 / (2.0 * EV_PI) - mc / 8.0) +
-                     p->r_f_ohm * i * i * (1.0 / 8.0 - mc / (3.0 * EV_PI));
-    const double sw = p->switching_frequency_hz * (p->e_on_off_j + p->e_rr_j) *
-                      (i / (EV_PI * p->i_ref_a)) * (pt->dc_voltage_v / p->v_ref_v);
+    const double mc3 = mc * (1.0 / (3.0 * EV_PI));
+    const double t =
+        p->v_ce0_v * i * (1.0 / (2.0 * EV_PI) + mc * 0.125) + p->r_ce_ohm * i * i * (0.125 + mc3);
+    const double d =
+        p->v_f0_v * i * (1.0 / (2.0 * EV_PI) - mc * 0.125) + p->r_f_ohm * i * i * (0.125 - mc3);
+    const double k_sw =
+        p->switching_frequency_hz * (p->e_on_off_j + p->e_rr_j) / (EV_PI * p->i_ref_a * p->v_ref_v);
+    const double sw = k_sw * i * pt->dc_voltage_v;
     return 6.0 * (ev_fmax(t, 0.0) + ev_fmax(d, 0.0) + sw);
 }
 

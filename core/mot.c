@@ -193,11 +193,11 @@ static bool locate_speed(const mot_model *m, double w, size_t *i, double *u)
     if (w < ws[0] || w > ws[m->nw - 1])
         return false;
     if (m->uniform) {
-        const double dw = ws[1] - ws[0];
-        *i = ev_cell_index((w - ws[0]) / dw, m->nw - 2);
-    } else {
-        *i = min_size(ev_table_cell(ws, m->nw, w), m->nw - 2);
+        *i = ev_cell_index((w - ws[0]) * m->inv_dw, m->nw - 2);
+        *u = (w - ws[*i]) * m->inv_dw;
+        return true;
     }
+    *i = min_size(ev_table_cell(ws, m->nw, w), m->nw - 2);
     *u = (w - ws[*i]) / (ws[*i + 1] - ws[*i]);
     return true;
 }
@@ -209,13 +209,12 @@ static bool locate_torque(const mot_model *m, double t, size_t *j, double *v)
     if (t < ts[0] || t > ts[m->nt - 1])
         return false;
     if (m->uniform) {
-        const size_t n_neg = (size_t)m->n_neg;
-        const double tn = -ts[0] / m->n_neg, tp = ts[m->nt - 1] / (double)(m->nt - 1 - n_neg);
-        const double k = t < 0.0 ? (t - ts[0]) / tn : m->n_neg + t / tp;
+        const double k = t < 0.0 ? (t - ts[0]) * m->inv_dt_neg : m->n_neg + t * m->inv_dt_pos;
         *j = ev_cell_index(k, m->nt - 2);
-    } else {
-        *j = min_size(ev_table_cell(ts, m->nt, t), m->nt - 2);
+        *v = (t - ts[*j]) * (*j < (size_t)m->n_neg ? m->inv_dt_neg : m->inv_dt_pos);
+        return true;
     }
+    *j = min_size(ev_table_cell(ts, m->nt, t), m->nt - 2);
     *v = (t - ts[*j]) / (ts[*j + 1] - ts[*j]);
     return true;
 }
@@ -284,6 +283,9 @@ static void tabulate_physical(mot_model *m)
         m->t[j] = j < PHYS_N_HALF
                       ? -r->generating_scale * r->peak_torque_nm * (PHYS_N_HALF - j) / PHYS_N_HALF
                       : top * (j - PHYS_N_HALF) / PHYS_N_HALF;
+    m->inv_dw = (double)(m->nw - 1) / r->max_speed_rad_s;
+    m->inv_dt_neg = PHYS_N_HALF / (r->generating_scale * r->peak_torque_nm);
+    m->inv_dt_pos = PHYS_N_HALF / top;
     const int n0 = PHYS_N_HALF; /* the table's zero torque column */
     for (size_t i = 0; i < m->nw; i++) {
         const double shift = torque_shift(m, m->w[i]);
@@ -695,10 +697,11 @@ ev_status mot_eval_idle(const mot_model *m, double speed_rad_s, mot_point *out, 
     if (w < m->w[0] || w > m->w[m->nw - 1])
         return ev_err_set(err, EV_ERANGE, "speed_rad_s", "speed %.1f rad/s is outside the table",
                           w);
-    /* a uniform grid's cell by division first (the cell bisection finds, checked) */
-    const size_t guess = m->uniform ? (size_t)((w - m->w[0]) / (m->w[1] - m->w[0])) : 0;
+    /* a uniform grid's cell by its step first (the cell bisection finds, checked) */
+    const size_t guess = m->uniform ? (size_t)((w - m->w[0]) * m->inv_dw) : 0;
     const size_t i = min_size(ev_table_cell_from(m->w, m->nw, w, guess), m->nw - 2);
-    const double u = (w - m->w[i]) / (m->w[i + 1] - m->w[i]);
+    const double u =
+        m->uniform ? (w - m->w[i]) * m->inv_dw : (w - m->w[i]) / (m->w[i + 1] - m->w[i]);
     if (m->spec.kind == MOT_LOSS_TABLE) {
         p.loss_w = p.mech_w = (1 - u) * m->idle_loss[i] + u * m->idle_loss[i + 1];
         *out = p;

@@ -77,8 +77,11 @@ struct mot_model {
                     * one place in memory per node */
     double *idle_loss; /* [nw] */
     mot_point *idle;   /* [nw] physical idle points */
-    bool uniform;      /* physical grids: index by division */
+    bool uniform;      /* physical grids: index by multiplication with the reciprocal steps */
     int n_neg;         /* torque points below zero (uniform) */
+    /* uniform: 1 / the speed step, and 1 / the torque step below and above zero: a lookup
+     * multiplies (a division on every evaluation's path was a fifth of its time) */
+    double inv_dw, inv_dt_neg, inv_dt_pos;
 };
 
 /* Shared pieces of the physical models. */

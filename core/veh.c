@@ -80,7 +80,9 @@ void veh_normal_loads(const veh_params *p, double accel_m_s2, double grade_rad, 
     const double c = grade_rad == 0.0 ? 1.0 : cos(grade_rad),
                  sn = grade_rad == 0.0 ? 0.0 : sin(grade_rad);
     const double w_total = mg * c;
-    double w_f = mg * (b * c - p->cg_height_m * (accel_m_s2 / EV_G_M_S2 + sn)) / p->wheelbase_m;
+    /* the divisors folded into factors known before the acceleration is */
+    double w_f =
+        (b * c - p->cg_height_m * (accel_m_s2 * (1.0 / EV_G_M_S2) + sn)) * (mg / p->wheelbase_m);
     w_f = ev_fmin(ev_fmax(w_f, 0.0), w_total);
     *front_n_out = w_f;
     *rear_n_out = w_total - w_f;
