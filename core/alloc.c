@@ -936,7 +936,9 @@ ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strateg
     if (alloc_strategy_needs_map(s) && !map)
         return ev_err_set(err, EV_EINVAL, "map", "%s needs the allocation map",
                           alloc_strategy_name(s));
-    memset(out, 0, sizeof *out);
+    /* what a split leaves alone (fill_result writes every other field) */
+    out->friction_nm = 0.0;
+    out->capped = out->regen_limited = out->cap_bound = false;
     const caps cp = {req->front_cap_nm, req->rear_cap_nm};
     if (demand >= 0.0) {
         side_env env;

@@ -215,27 +215,28 @@ ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, d
                           "wheel torque %.1f N m at %.2f m/s "
                           "is outside the drivetrain envelope [-%.1f, %.1f]",
                           wheel_torque_nm, speed_m_s, t_min, t_max);
-    dt_point p; /* every field is written below (the motor's point whole by mot_eval_row) */
-    p.motor_speed_rad_s = row->motor_speed_rad_s;
-    gbx_input_torque(&d->spec.gearbox, wheel_torque_nm, row->wheel_speed_rad_s, &p.motor_torque_nm,
-                     &p.gearbox_w);
+    /* written in place: within the envelope only the motor's or the inverter's own check
+     * (a non-finite point) can still fail, and then the point is not used */
+    dt_point *p = out;
+    p->motor_speed_rad_s = row->motor_speed_rad_s;
+    gbx_input_torque(&d->spec.gearbox, wheel_torque_nm, row->wheel_speed_rad_s,
+                     &p->motor_torque_nm, &p->gearbox_w);
     /* Rounding at the envelope edge: keep the motor torque inside the motor's envelope. */
     const double w = row->motor.w, tm_max = row->motor.t_max;
     const double tm_min = d->spec.motor.ratings.generating_scale * tm_max;
-    if (p.motor_torque_nm > tm_max && tm_max > 0.0)
-        p.motor_torque_nm = tm_max;
-    if (p.motor_torque_nm < -tm_min)
-        p.motor_torque_nm = -tm_min;
-    ev_status st = mot_eval_row(d->motor, &row->motor, p.motor_torque_nm, &p.motor, err);
+    if (p->motor_torque_nm > tm_max && tm_max > 0.0)
+        p->motor_torque_nm = tm_max;
+    if (p->motor_torque_nm < -tm_min)
+        p->motor_torque_nm = -tm_min;
+    ev_status st = mot_eval_row(d->motor, &row->motor, p->motor_torque_nm, &p->motor, err);
     if (st != EV_OK)
         return st;
-    p.motor_w = p.motor.loss_w;
-    st = inverter_loss(d, &p.motor, p.motor_torque_nm * w + p.motor_w, dc_voltage_v, &p.inverter_w,
-                       err);
+    p->motor_w = p->motor.loss_w;
+    st = inverter_loss(d, &p->motor, p->motor_torque_nm * w + p->motor_w, dc_voltage_v,
+                       &p->inverter_w, err);
     if (st != EV_OK)
         return st;
-    p.loss_w = p.motor_w + p.inverter_w + p.gearbox_w;
-    p.power_elec_w = wheel_torque_nm * row->wheel_speed_rad_s + p.loss_w;
-    *out = p;
+    p->loss_w = p->motor_w + p->inverter_w + p->gearbox_w;
+    p->power_elec_w = wheel_torque_nm * row->wheel_speed_rad_s + p->loss_w;
     return EV_OK;
 }

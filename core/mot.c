@@ -602,7 +602,7 @@ static ev_status eval_row(const mot_model *m, const mot_row *row, double torque_
                           "operating point %.1f N m at %.1f rad/s "
                           "is outside the motor envelope",
                           t, w);
-    mot_point p = {0};
+    mot_point p = {0}; /* polynomial and measured tables */
     if (m->ops && !m->ops->tabulated) {
         m->ops->solve(m, w, t, NULL, out);
         return EV_OK;
@@ -627,22 +627,21 @@ static ev_status eval_row(const mot_model *m, const mot_row *row, double torque_
         p.loss_w = bilinear(m->loss, m->nt, i, j, u, v);
         p.copper_w = p.loss_w;
         estimate_electrical(m, w, t, t >= 0.0 ? t_max : t_min, &p);
-    } else {
-        double q[MOT_DRIVE_N];
-        bilinear_drive(m->drive, m->nt, i, j, u, v, q);
-        p.loss_w = q[0];
-        if (split) {
-            p.copper_w = bilinear(m->cu, m->nt, i, j, u, v);
-            p.iron_w = bilinear(m->fe, m->nt, i, j, u, v);
-            p.mech_w = bilinear(m->mech, m->nt, i, j, u, v);
-        }
-        p.current_peak_a = q[1];
-        p.modulation_index = q[2];
-        p.power_factor = ev_fmax(-1.0, ev_fmin(1.0, q[3]));
-        p.inverter_active = true;
-        p.feasible = true;
+        *out = p;
+        return EV_OK;
     }
-    *out = p;
+    /* a physical model's: written in place, every field */
+    double q[MOT_DRIVE_N];
+    bilinear_drive(m->drive, m->nt, i, j, u, v, q);
+    out->loss_w = q[0];
+    out->copper_w = split ? bilinear(m->cu, m->nt, i, j, u, v) : 0.0;
+    out->iron_w = split ? bilinear(m->fe, m->nt, i, j, u, v) : 0.0;
+    out->mech_w = split ? bilinear(m->mech, m->nt, i, j, u, v) : 0.0;
+    out->current_peak_a = q[1];
+    out->modulation_index = q[2];
+    out->power_factor = ev_fmax(-1.0, ev_fmin(1.0, q[3]));
+    out->inverter_active = true;
+    out->feasible = true;
     return EV_OK;
 }
 

@@ -14,13 +14,21 @@
 #define DRIVER_TAU_S       0.4 /* PI driver: proportional gain m_eff / tau */
 #define DRIVER_TI_S        2.0 /* integral time */
 
+/* One axle's bookkeeping constants for a run (init_axles). */
+typedef struct axle_book {
+    bool present;                     /* the axle has a drivetrain */
+    double hist_v_scale, hist_t_scale; /* bins per m/s and per N m; 0: no histogram */
+} axle_book;
+
 typedef struct sim_ctx {
     const sim_config *cfg;
     alloc_strategy strategy;
     double m_eff, v_dt_max;
+    double r_w, inv_r_w; /* wheel radius and its reciprocal (wheel speed from vehicle speed) */
     bat_state bat;
     sim_result *res;
     alloc_vehicle av; /* cfg->alloc with the DC link at the battery's terminal voltage */
+    axle_book book[2];
 } sim_ctx;
 
 /* What one step did, for traces and the forward model. */
@@ -110,28 +118,26 @@ static ev_status allocate(sim_ctx *c, double v, double tau, double decel, const 
     return st;
 }
 
-static void hist_add(sim_axle *ax, double v, double tau, double dt)
+static void hist_add(const axle_book *b, sim_axle *ax, double v, double tau, double dt)
 {
-    const double span_t = ax->hist_torque_max_nm + ax->hist_torque_min_nm;
-    if (!(ax->hist_speed_max_m_s > 0.0 && span_t > 0.0))
+    if (!(b->hist_v_scale > 0.0))
         return;
-    const int i =
-        (int)ev_fmin(ev_fmax(v / ax->hist_speed_max_m_s * SIM_HIST_N, 0.0), SIM_HIST_N - 1);
-    const int j = (int)ev_fmin(ev_fmax((tau + ax->hist_torque_min_nm) / span_t * SIM_HIST_N, 0.0),
+    const int i = (int)ev_fmin(ev_fmax(v * b->hist_v_scale, 0.0), SIM_HIST_N - 1);
+    const int j = (int)ev_fmin(ev_fmax((tau + ax->hist_torque_min_nm) * b->hist_t_scale, 0.0),
                                SIM_HIST_N - 1);
     ax->hist_s[i][j] += dt;
 }
 
-/* Per-axle bookkeeping of one side's result, counted mult times (2: both sides alike). */
-static void axle_account(sim_ctx *c, const alloc_result *r, double mult, double v, double dt)
+/* Per-axle bookkeeping of one side's result, counted mult times (2: both sides alike), at
+ * wheel speed w. */
+static void axle_account(sim_ctx *c, const alloc_result *r, double mult, double v, double w,
+                         double dt)
 {
-    const double w = v / c->cfg->veh->wheel_radius_m;
     const double loss[2] = {r->front_motor_w + r->front_inverter_w + r->front_gearbox_w,
                             r->rear_motor_w + r->rear_inverter_w + r->rear_gearbox_w};
     const double tau[2] = {r->front_nm, r->rear_nm};
-    const alloc_axle *axles[2] = {&c->cfg->alloc->front, &c->cfg->alloc->rear};
     for (int k = 0; k < 2; k++) {
-        if (!axles[k]->dt)
+        if (!c->book[k].present)
             continue;
         sim_axle *ax = &c->res->axle[k];
         const double p = mult * (tau[k] * w + loss[k]);
@@ -142,7 +148,7 @@ static void axle_account(sim_ctx *c, const alloc_result *r, double mult, double 
             ax->idle_s += 0.5 * mult * dt;
         if (tau[k] != 0.0)
             ax->active_s += 0.5 * mult * dt;
-        hist_add(ax, v, tau[k], 0.5 * mult * dt);
+        hist_add(&c->book[k], ax, v, tau[k], 0.5 * mult * dt);
     }
 }
 
@@ -158,7 +164,7 @@ static ev_status allocate_sides(sim_ctx *c, double v, double tau_total, double y
                                 const wheel_caps *wc, double p_dis, double p_chg, sides *sd,
                                 ev_err *err)
 {
-    const double r_w = c->cfg->veh->wheel_radius_m;
+    const double r_w = c->r_w;
     sd->n = yaw != 0.0 ? 2 : 1;
     sd->mult = sd->n == 2 ? 1.0 : 2.0;
     sd->tau[0] = sd->tau[1] = 0.5 * tau_total;
@@ -209,7 +215,7 @@ static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade,
 {
     const sim_config *cfg = c->cfg;
     sim_result *res = c->res;
-    const double v = 0.5 * (v0 + v1), a = (v1 - v0) / dt, r_w = cfg->veh->wheel_radius_m;
+    const double v = 0.5 * (v0 + v1), a = (v1 - v0) / dt, r_w = c->r_w;
     veh_road_load rl;
     veh_road_load_eval(cfg->veh, v, grade, &rl);
     double moved_n = 0.0;
@@ -252,7 +258,8 @@ static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade,
      * standby and drag losses would still draw beyond it is not delivered (MODEL.md 4). The
      * allocation already keeps traction within the limit, so this binds only when those loads
      * alone exceed it; a relative tolerance keeps the allocator's feasible points untouched. */
-    const double p_want = SIDES_SUM(&sd, power_elec_w) + cfg->aux_power_w;
+    const double p_sides = SIDES_SUM(&sd, power_elec_w);
+    const double p_want = p_sides + cfg->aux_power_w;
     const double p_allow = ev_fmax(p_dis, 0.0);
     const double p_short = p_want > p_allow * (1.0 + 1e-9) + 1e-9 ? p_want - p_allow : 0.0;
     const double p_term = p_want - p_short;
@@ -263,7 +270,7 @@ static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade,
     if (st != EV_OK)
         return st;
     c->av.dc_voltage_v = bp.terminal_v; /* the next step's DC link: this one's sag and SOC */
-    const double w = v / r_w;
+    const double w = v * c->inv_r_w;
     double unmet = 0.0, friction = 0.0;
     bool capped = beyond_adhesion, limited = false, bound = beyond_adhesion;
     for (int k = 0; k < sd.n; k++) {
@@ -273,21 +280,25 @@ static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade,
         capped = capped || sd.r[k].capped;
         limited = limited || sd.r[k].regen_limited;
         bound = bound || sd.r[k].cap_bound;
-        axle_account(c, &sd.r[k], sd.mult, v, dt);
+        axle_account(c, &sd.r[k], sd.mult, v, w, dt);
     }
     const bool front_on = sd.r[0].front_nm != 0.0 || (sd.n == 2 && sd.r[1].front_nm != 0.0);
     const bool rear_on = sd.r[0].rear_nm != 0.0 || (sd.n == 2 && sd.r[1].rear_nm != 0.0);
-    if (v > 0.0 && cfg->alloc->front.dt && cfg->alloc->rear.dt && front_on != rear_on)
+    if (v > 0.0 && c->book[0].present && c->book[1].present && front_on != rear_on)
         res->single_axle_s += dt;
+    /* the sides' sums once (the ledger's and the trace's) */
+    const double motor_w = SIDES_SUM(&sd, front_motor_w) + SIDES_SUM(&sd, rear_motor_w);
+    const double inverter_w = SIDES_SUM(&sd, front_inverter_w) + SIDES_SUM(&sd, rear_inverter_w);
+    const double gearbox_w = SIDES_SUM(&sd, front_gearbox_w) + SIDES_SUM(&sd, rear_gearbox_w);
     res->adhesion_limited_s += bound ? dt : 0.0;
     res->adhesion_limited_steps += bound;
     res->terminal_j += p_term * dt;
     res->internal_j += bp.ocv_v * bp.current_a * dt;
     res->battery_j += bp.loss_w * dt;
-    res->regen_j += ev_fmax(-SIDES_SUM(&sd, power_elec_w), 0.0) * dt;
-    res->motor_j += (SIDES_SUM(&sd, front_motor_w) + SIDES_SUM(&sd, rear_motor_w)) * dt;
-    res->inverter_j += (SIDES_SUM(&sd, front_inverter_w) + SIDES_SUM(&sd, rear_inverter_w)) * dt;
-    res->gearbox_j += (SIDES_SUM(&sd, front_gearbox_w) + SIDES_SUM(&sd, rear_gearbox_w)) * dt;
+    res->regen_j += ev_fmax(-p_sides, 0.0) * dt;
+    res->motor_j += motor_w * dt;
+    res->inverter_j += inverter_w * dt;
+    res->gearbox_j += gearbox_w * dt;
     res->friction_j += friction;
     /* rolling and aero are the road load as given (a coast-down's A + B V and C V^2); the part
      * of it the drivetrain models already count is the separate driveline_drag term */
@@ -310,9 +321,9 @@ static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade,
     *o = (step_out){half * (sd.r[0].front_nm + (sd.n == 2 ? sd.r[1].front_nm : 0.0)),
                     half * (sd.r[0].rear_nm + (sd.n == 2 ? sd.r[1].rear_nm : 0.0)),
                     sd.n == 2 ? 0.5 * (sd.r[0].r + sd.r[1].r) : sd.r[0].r,
-                    SIDES_SUM(&sd, front_motor_w) + SIDES_SUM(&sd, rear_motor_w),
-                    SIDES_SUM(&sd, front_inverter_w) + SIDES_SUM(&sd, rear_inverter_w),
-                    SIDES_SUM(&sd, front_gearbox_w) + SIDES_SUM(&sd, rear_gearbox_w),
+                    motor_w,
+                    inverter_w,
+                    gearbox_w,
                     bp.loss_w,
                     bp.current_a,
                     force - unmet / (v * dt > 0.0 ? v * dt : 1.0)};
@@ -442,12 +453,19 @@ static void init_axles(sim_ctx *c)
 {
     const alloc_axle *axles[2] = {&c->cfg->alloc->front, &c->cfg->alloc->rear};
     for (int k = 0; k < 2; k++) {
+        c->book[k] = (axle_book){.present = axles[k]->dt != NULL};
         if (!axles[k]->dt)
             continue;
         const double f = axles[k]->shared ? 0.5 : 1.0;
-        c->res->axle[k].hist_speed_max_m_s = dt_speed_max_m_s(axles[k]->dt);
-        c->res->axle[k].hist_torque_max_nm = f * dt_wheel_torque_max_nm(axles[k]->dt, 0.0);
-        c->res->axle[k].hist_torque_min_nm = f * dt_wheel_torque_min_nm(axles[k]->dt, 0.0);
+        sim_axle *ax = &c->res->axle[k];
+        ax->hist_speed_max_m_s = dt_speed_max_m_s(axles[k]->dt);
+        ax->hist_torque_max_nm = f * dt_wheel_torque_max_nm(axles[k]->dt, 0.0);
+        ax->hist_torque_min_nm = f * dt_wheel_torque_min_nm(axles[k]->dt, 0.0);
+        const double span_t = ax->hist_torque_max_nm + ax->hist_torque_min_nm;
+        if (ax->hist_speed_max_m_s > 0.0 && span_t > 0.0) { /* else no histogram */
+            c->book[k].hist_v_scale = SIM_HIST_N / ax->hist_speed_max_m_s;
+            c->book[k].hist_t_scale = SIM_HIST_N / span_t;
+        }
     }
 }
 
@@ -465,6 +483,8 @@ ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s,
                  .m_eff = veh_mass_eff_kg(cfg->veh),
                  .v_dt_max = v_max_of(cfg->alloc) * (1.0 - 1e-9),
                  .bat = bat_state_at(cfg->bat, cfg->soc_initial, 0.0),
+                 .r_w = cfg->veh->wheel_radius_m,
+                 .inv_r_w = 1.0 / cfg->veh->wheel_radius_m,
                  .res = out,
                  .av = *cfg->alloc};
     /* the DC link starts at the pack's open-circuit voltage (no current yet) */
