@@ -219,8 +219,8 @@ ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, d
      * (a non-finite point) can still fail, and then the point is not used */
     dt_point *p = out;
     p->motor_speed_rad_s = row->motor_speed_rad_s;
-    gbx_input_torque(&d->spec.gearbox, wheel_torque_nm, row->wheel_speed_rad_s,
-                     &p->motor_torque_nm, &p->gearbox_w);
+    gbx_input_torque(&d->spec.gearbox, wheel_torque_nm, row->wheel_speed_rad_s, &p->motor_torque_nm,
+                     &p->gearbox_w);
     /* Rounding at the envelope edge: keep the motor torque inside the motor's envelope. */
     const double w = row->motor.w, tm_max = row->motor.t_max;
     const double tm_min = d->spec.motor.ratings.generating_scale * tm_max;

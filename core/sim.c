@@ -16,7 +16,7 @@
 
 /* One axle's bookkeeping constants for a run (init_axles). */
 typedef struct axle_book {
-    bool present;                     /* the axle has a drivetrain */
+    bool present;                      /* the axle has a drivetrain */
     double hist_v_scale, hist_t_scale; /* bins per m/s and per N m; 0: no histogram */
 } axle_book;
 

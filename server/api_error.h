@@ -125,6 +125,11 @@ cJSON *api_json_checked(cJSON *built, api_error *err);
 char *api_json_print(const cJSON *item);
 /* A double's shortest round-trip text ("null" if not finite); returns its length. */
 size_t api_json_number(double d, char out[32]);
+/* An array of n numbers v (api_json_number each), or with cols > 0 an array of n / cols rows of
+ * cols numbers, as one raw node already printed: the same text api_json_print gives the nested
+ * arrays, for the answers' large tables (a histogram's 256 bins) without a node per number.
+ * NULL on no memory. */
+cJSON *api_json_numbers(const double *v, size_t n, size_t cols);
 /* Tests: make the n-th cJSON allocation from now on this thread fail (0: none). */
 void api_json_fail_nth(unsigned long n);
 /* Tests: true while that failure has not happened yet. */

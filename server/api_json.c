@@ -225,6 +225,34 @@ static void put_value(out_buf *b, const cJSON *v, int depth)
     }
 }
 
+cJSON *api_json_numbers(const double *v, size_t n, size_t cols)
+{
+    const size_t rows = cols > 0 ? n / cols : 0;
+    char *text = cJSON_malloc(32 * n + 2 * rows + 3); /* a number, its comma: <= 32 */
+    cJSON *raw = text ? cJSON_CreateRaw("") : NULL;
+    if (!raw) {
+        cJSON_free(text);
+        return NULL;
+    }
+    char *o = text;
+    *o++ = '[';
+    for (size_t k = 0; k < n; k++) {
+        const bool row_start = cols > 0 && k % cols == 0;
+        if (k > 0 && (cols == 0 || !row_start))
+            *o++ = ',';
+        if (row_start)
+            o += k > 0 ? (memcpy(o, "],[", 3), 3) : (*o = '[', 1);
+        o += api_json_number(v[k], o);
+    }
+    if (rows > 0)
+        *o++ = ']';
+    *o++ = ']';
+    *o = '\0';
+    cJSON_free(raw->valuestring);
+    raw->valuestring = text;
+    return raw;
+}
+
 char *api_json_print(const cJSON *item)
 {
     if (!item)

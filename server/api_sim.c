@@ -123,24 +123,19 @@ static int setup(const api_spec *s, const api_alloc *shared, const alloc_map *sh
     return 0;
 }
 
+/* The edges and the bins as printed arrays (api_json_numbers): 290 numbers an axle. */
 static cJSON *histogram(const sim_axle *ax)
 {
     cJSON *h = cJSON_CreateObject();
-    cJSON *sp = cJSON_AddArrayToObject(h, "speed_kmh_edges"),
-          *tq = cJSON_AddArrayToObject(h, "wheel_torque_nm_edges");
+    double sp[SIM_HIST_N + 1], tq[SIM_HIST_N + 1];
     for (int i = 0; i <= SIM_HIST_N; i++) {
-        api_push(sp, cJSON_CreateNumber(3.6 * ax->hist_speed_max_m_s * i / SIM_HIST_N));
-        api_push(tq, cJSON_CreateNumber(-ax->hist_torque_min_nm +
-                                        (ax->hist_torque_max_nm + ax->hist_torque_min_nm) * i /
-                                            SIM_HIST_N));
+        sp[i] = 3.6 * ax->hist_speed_max_m_s * i / SIM_HIST_N;
+        tq[i] = -ax->hist_torque_min_nm +
+                (ax->hist_torque_max_nm + ax->hist_torque_min_nm) * i / SIM_HIST_N;
     }
-    cJSON *t = cJSON_AddArrayToObject(h, "time_s");
-    for (int i = 0; i < SIM_HIST_N; i++) {
-        cJSON *row = cJSON_CreateArray();
-        for (int j = 0; j < SIM_HIST_N; j++)
-            api_push(row, cJSON_CreateNumber(ax->hist_s[i][j]));
-        api_push(t, row);
-    }
+    api_put(h, "speed_kmh_edges", api_json_numbers(sp, SIM_HIST_N + 1, 0));
+    api_put(h, "wheel_torque_nm_edges", api_json_numbers(tq, SIM_HIST_N + 1, 0));
+    api_put(h, "time_s", api_json_numbers(&ax->hist_s[0][0], SIM_HIST_N * SIM_HIST_N, SIM_HIST_N));
     return h;
 }
 
@@ -208,14 +203,15 @@ static size_t thin_traces(sim_trace *t, size_t n, double interval_s)
     return m;
 }
 
+/* Each column scaled to its unit in place and printed whole (api_json_numbers). */
 static cJSON *traces_json(sim_trace *t, size_t n)
 {
     cJSON *o = cJSON_CreateObject();
     for (size_t c = 0; c < N_TRACE_COLS; c++) {
-        cJSON *a = cJSON_AddArrayToObject(o, TRACE_COLS[c].name);
-        const double *v = *trace_column(t, c);
+        double *v = *trace_column(t, c);
         for (size_t k = 0; k < n; k++)
-            api_push(a, cJSON_CreateNumber(v[k] * TRACE_COLS[c].scale));
+            v[k] *= TRACE_COLS[c].scale;
+        api_put(o, TRACE_COLS[c].name, api_json_numbers(v, n, 0));
     }
     return o;
 }
