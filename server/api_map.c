@@ -10,6 +10,8 @@
 
 #include <math.h>
 #include <nettle/sha2.h>
+#include <pthread.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -85,10 +87,104 @@ void api_alloc_cleanup(api_alloc *a)
     a->dt[0] = a->dt[1] = NULL;
 }
 
-/* The SHA-256 of a key document's printed text, as 64 hex digits. */
+/* ---------- keys ---------- */
+
+/* FNV-1a over a document in print order: types, keys, strings and the numbers' bits. */
+static uint64_t fnv(uint64_t h, const void *p, size_t n)
+{
+    const unsigned char *c = p;
+    for (size_t i = 0; i < n; i++)
+        h = (h ^ c[i]) * UINT64_C(0x100000001b3);
+    return h;
+}
+
+static uint64_t doc_hash(const cJSON *d, uint64_t h)
+{
+    for (; d; d = d->next) {
+        const int type = d->type & 0xFF;
+        h = fnv(h, &type, sizeof type);
+        if (d->string)
+            h = fnv(h, d->string, strlen(d->string));
+        if (type == cJSON_Number)
+            h = fnv(h, &d->valuedouble, sizeof d->valuedouble);
+        else if (d->valuestring)
+            h = fnv(h, d->valuestring, strlen(d->valuestring));
+        h = doc_hash(d->child, h);
+    }
+    return h;
+}
+
+static bool same_text(const char *a, const char *b)
+{
+    return a == b || (a && b && strcmp(a, b) == 0);
+}
+
+/* True when a and b (and the siblings after them) print the same text: the same types, keys
+ * and strings and bit for bit the same numbers, in the same order (cJSON_Compare is neither:
+ * it takes an object's members in any order and numbers within an epsilon). */
+static bool same_doc(const cJSON *a, const cJSON *b)
+{
+    for (; a && b; a = a->next, b = b->next)
+        if ((a->type & 0xFF) != (b->type & 0xFF) || !same_text(a->string, b->string) ||
+            ((a->type & 0xFF) == cJSON_Number
+                 ? memcmp(&a->valuedouble, &b->valuedouble, sizeof a->valuedouble) != 0
+                 : !same_text(a->valuestring, b->valuestring)) ||
+            !same_doc(a->child, b->child))
+            return false;
+    return !a && !b;
+}
+
+/* The keys of the last documents hashed in this process, each with a copy of its document: a
+ * batch or a daemon asks for the same few keys again and again, and printing a document and
+ * hashing its text was a sixth of a batch line's work outside the simulation. A hit is a
+ * document that prints the same text (same_doc), so it has the same key. */
+#define KEY_MEMO_N 16
+static struct {
+    pthread_mutex_t lock;
+    unsigned next;
+    struct {
+        uint64_t hash;
+        cJSON *doc;
+        char key[65];
+    } e[KEY_MEMO_N];
+} key_memo = {.lock = PTHREAD_MUTEX_INITIALIZER};
+
+static bool memo_find(const cJSON *doc, uint64_t h, char key_out[65])
+{
+    bool hit = false;
+    pthread_mutex_lock(&key_memo.lock);
+    for (int i = 0; i < KEY_MEMO_N && !hit; i++)
+        if (key_memo.e[i].doc && key_memo.e[i].hash == h && same_doc(doc, key_memo.e[i].doc)) {
+            memcpy(key_out, key_memo.e[i].key, 65);
+            hit = true;
+        }
+    pthread_mutex_unlock(&key_memo.lock);
+    return hit;
+}
+
+static void memo_keep(const cJSON *doc, uint64_t h, const char key[65])
+{
+    cJSON *copy = cJSON_Duplicate(doc, true); /* a reference's target copied too */
+    if (!copy)
+        return; /* no memory: the key is still right, only not kept */
+    pthread_mutex_lock(&key_memo.lock);
+    const unsigned i = key_memo.next++ % KEY_MEMO_N;
+    cJSON *old = key_memo.e[i].doc;
+    key_memo.e[i].hash = h;
+    key_memo.e[i].doc = copy;
+    memcpy(key_memo.e[i].key, key, 65);
+    pthread_mutex_unlock(&key_memo.lock);
+    cJSON_Delete(old);
+}
+
+/* The SHA-256 of a key document's printed text, as 64 hex digits (api_json_print). */
 static void key_of(const cJSON *doc, char key_out[65])
 {
+    const uint64_t h = doc_hash(doc, UINT64_C(0xcbf29ce484222325));
+    if (memo_find(doc, h, key_out))
+        return;
     char *text = api_json_print(doc);
+    const bool whole = text != NULL; /* only a key of the whole text is kept */
     struct sha256_ctx ctx;
     uint8_t digest[SHA256_DIGEST_SIZE];
     sha256_init(&ctx);
@@ -102,6 +198,8 @@ static void key_of(const cJSON *doc, char key_out[65])
         key_out[2 * i + 1] = hex[digest[i] & 15];
     }
     key_out[2 * sizeof digest] = '\0';
+    if (whole)
+        memo_keep(doc, h, key_out);
 }
 
 void api_dt_key(const api_spec *s, int axle, char key_out[65])

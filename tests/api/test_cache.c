@@ -10,6 +10,7 @@
 #include "api_sim.h"
 #include "check.h"
 
+#include <math.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -224,8 +225,39 @@ static int map_key_follows(const change *ch)
     return 1;
 }
 
+/* The map key of the preset with wheel radius r. */
+static void key_at_radius(double r, char key[65])
+{
+    char text[160];
+    snprintf(text, sizeof text,
+             "{\"preset\": \"model3-awd\", \"vehicle\": {\"wheel_radius_m\": %.17g}}", r);
+    api_spec s;
+    CHECK(parse(text, &s) == 0);
+    api_map_key(&s, key);
+    api_spec_free(&s);
+}
+
+/* Keys are remembered by document (api_map.c): a document asked for again gets its key back, one
+ * a single bit away in one number gets its own, and a key worked out afresh after the memory
+ * has moved on is the same as the remembered one. */
+static void remembered_keys_are_exact(void)
+{
+    const double r = 0.334, r_ulp = nextafter(0.334, 1.0);
+    char a1[65], b[65], a2[65], fresh[65], other[65];
+    key_at_radius(r, a1);
+    key_at_radius(r_ulp, b);
+    key_at_radius(r, a2);
+    CHECK(strcmp(a1, a2) == 0);
+    CHECK(strcmp(a1, b) != 0);
+    for (int i = 0; i < 40; i++) /* more documents than are remembered */
+        key_at_radius(0.3 + 0.001 * i, other);
+    key_at_radius(r, fresh);
+    CHECK(strcmp(a1, fresh) == 0);
+}
+
 int main(void)
 {
+    remembered_keys_are_exact();
     {
         api_spec base;
         CHECK(parse("{\"preset\": \"model3-awd\"}", &base) == 0);
