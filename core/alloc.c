@@ -45,7 +45,8 @@ static double wheel_env(const alloc_axle *a, double v, bool braking)
  * evaluation of one allocation. */
 typedef struct side_env {
     double front, rear;
-    dt_row front_row, rear_row; /* set where the axle has a drivetrain */
+    const dt_row *front_row, *rear_row; /* set where the axle has a drivetrain: own or lent */
+    alloc_rows own;                     /* the rows when none are lent */
 } side_env;
 
 /* wheel_env from the axle's row. */
@@ -56,14 +57,39 @@ static double row_env(const alloc_axle *a, const dt_row *row, bool braking)
     return per_wheel(a, braking ? row->wheel_min_nm : row->wheel_max_nm);
 }
 
+/* The envelopes, traction or braking, of the rows already in out. */
+static void envelopes_of_rows(const alloc_vehicle *v, bool braking, side_env *out)
+{
+    out->front = row_env(&v->front, out->front_row, braking);
+    out->rear = row_env(&v->rear, out->rear_row, braking);
+}
+
+void alloc_rows_at(const alloc_vehicle *v, double speed_m_s, alloc_rows *out)
+{
+    out->speed_m_s = speed_m_s;
+    if (v->front.dt)
+        dt_row_at(v->front.dt, speed_m_s, &out->front);
+    if (v->rear.dt)
+        dt_row_at(v->rear.dt, speed_m_s, &out->rear);
+}
+
+/* The envelopes at one speed from rows lent where they are at that speed, else from rows worked
+ * out into out itself. */
+static void side_envelopes_from(const alloc_vehicle *v, const alloc_rows *rows, double speed,
+                                bool braking, side_env *out)
+{
+    if (!rows || rows->speed_m_s != speed) {
+        alloc_rows_at(v, speed, &out->own);
+        rows = &out->own;
+    }
+    out->front_row = &rows->front;
+    out->rear_row = &rows->rear;
+    envelopes_of_rows(v, braking, out);
+}
+
 static void side_envelopes(const alloc_vehicle *v, double speed, bool braking, side_env *out)
 {
-    if (v->front.dt)
-        dt_row_at(v->front.dt, speed, &out->front_row);
-    if (v->rear.dt)
-        dt_row_at(v->rear.dt, speed, &out->rear_row);
-    out->front = row_env(&v->front, &out->front_row, braking);
-    out->rear = row_env(&v->rear, &out->rear_row, braking);
+    side_envelopes_from(v, NULL, speed, braking, out);
 }
 
 typedef struct wheel_eval {
@@ -93,9 +119,9 @@ static ev_status side_eval(const alloc_vehicle *v, const side_env *env, double t
                            wheel_eval *f, wheel_eval *b, ev_err *err)
 {
     const double tf = tau == 0.0 ? 0.0 : r * tau, tr = tau == 0.0 ? 0.0 : (1.0 - r) * tau;
-    ev_status st = wheel_loss(&v->front, &env->front_row, tf, v->dc_voltage_v, f, err);
+    ev_status st = wheel_loss(&v->front, env->front_row, tf, v->dc_voltage_v, f, err);
     if (st == EV_OK)
-        st = wheel_loss(&v->rear, &env->rear_row, tr, v->dc_voltage_v, b, err);
+        st = wheel_loss(&v->rear, env->rear_row, tr, v->dc_voltage_v, b, err);
     return st;
 }
 
@@ -926,6 +952,13 @@ alloc_request alloc_request_at(double speed_m_s, double side_torque_nm)
 ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
                      const alloc_request *req, alloc_result *out, ev_err *err)
 {
+    return alloc_side_rows(v, map, s, req, NULL, out, err);
+}
+
+ev_status alloc_side_rows(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
+                          const alloc_request *req, const alloc_rows *rows, alloc_result *out,
+                          ev_err *err)
+{
     const double speed = req->speed_m_s, demand = req->side_torque_nm;
     if (!(speed >= 0.0 && isfinite(speed) && isfinite(demand)))
         return ev_err_set(err, EV_EINVAL, "speed_m_s", "request %.3g m/s, %.3g N m is not valid",
@@ -942,7 +975,7 @@ ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strateg
     const caps cp = {req->front_cap_nm, req->rear_cap_nm};
     if (demand >= 0.0) {
         side_env env;
-        side_envelopes(v, speed, false, &env);
+        side_envelopes_from(v, rows, speed, false, &env);
         const double t_max = side_max(v, &env, 0.0, &cp);
         const double tau = ev_fmin(demand, t_max);
         out->capped = tau < demand * (1.0 - 1e-12);
@@ -958,7 +991,7 @@ ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strateg
                               ? ev_fmin(1.0, v->stability_b_over_l + v->stability_h_over_l * z)
                               : 0.0;
     side_env env;
-    side_envelopes(v, speed, true, &env);
+    side_envelopes_from(v, rows, speed, true, &env);
     const double b_max = side_max(v, &env, r_stab, &cp);
     double tau = ev_fmax(regen_fade(v, speed) * demand, -b_max);
     ev_status st = split_capped(v, map, s, speed, tau, r_stab, &env, &cp, out, err);

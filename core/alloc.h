@@ -234,4 +234,20 @@ ev_status alloc_split(const alloc_vehicle *v, const alloc_map *map, alloc_strate
 ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
                      const alloc_request *req, alloc_result *out, ev_err *err);
 
+/* Both axles' drivetrain rows at one speed (dt_row_at), what every allocation at that speed
+ * reads first: worked out once by alloc_rows_at for several allocations at one speed (the
+ * strategies of one simulation step). They depend on the vehicle's drivetrains only, not on
+ * its DC link. */
+typedef struct alloc_rows {
+    double speed_m_s;
+    dt_row front, rear; /* set where the axle has a drivetrain */
+} alloc_rows;
+
+void alloc_rows_at(const alloc_vehicle *v, double speed_m_s, alloc_rows *out);
+/* alloc_side with the rows given (rows->speed_m_s must be req->speed_m_s; rows NULL: worked
+ * out here): the same result. */
+ev_status alloc_side_rows(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
+                          const alloc_request *req, const alloc_rows *rows, alloc_result *out,
+                          ev_err *err);
+
 #endif

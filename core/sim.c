@@ -73,6 +73,7 @@ typedef struct traction_ctx {
     sim_ctx *c;
     double v, p_dis, best_nm;
     wheel_caps wc;
+    const alloc_rows *rows;
     alloc_result best;
 } traction_ctx;
 
@@ -81,7 +82,7 @@ static double traction_excess(const void *ctx, double tau)
     traction_ctx *t = (traction_ctx *)ctx; /* the caller's scratch: it records the best split */
     alloc_result r;
     const alloc_request q = request(t->v, tau, &t->wc);
-    if (alloc_side(&t->c->av, t->c->cfg->map, t->c->strategy, &q, &r, NULL) != EV_OK)
+    if (alloc_side_rows(&t->c->av, t->c->cfg->map, t->c->strategy, &q, t->rows, &r, NULL) != EV_OK)
         return HUGE_VAL;
     const double excess = 2.0 * r.power_elec_w + t->c->cfg->aux_power_w - t->p_dis;
     if (excess <= 0.0 && tau >= t->best_nm) {
@@ -91,28 +92,30 @@ static double traction_excess(const void *ctx, double tau)
     return excess;
 }
 
-/* Allocate a side torque and hold traction within the battery's discharge power. */
+/* Allocate a side torque at speed v (the rows' speed) and hold traction within the battery's
+ * discharge power. */
 static ev_status allocate(sim_ctx *c, double v, double tau, double decel, const wheel_caps *wc,
-                          double p_dis, double p_chg, alloc_result *r, ev_err *err)
+                          const alloc_rows *rows, double p_dis, double p_chg, alloc_result *r,
+                          ev_err *err)
 {
     const double aux = c->cfg->aux_power_w;
     alloc_request req = request(v, tau, wc);
     req.decel_m_s2 = decel;
     if (tau < 0.0)
         req.charge_power_max_w = ev_fmax(0.5 * (p_chg + aux), 0.0);
-    ev_status st = alloc_side(&c->av, c->cfg->map, c->strategy, &req, r, err);
+    ev_status st = alloc_side_rows(&c->av, c->cfg->map, c->strategy, &req, rows, r, err);
     if (st != EV_OK || tau <= 0.0 || 2.0 * r->power_elec_w + aux <= p_dis)
         return st;
     /* the largest traction the battery allows (each trial is a full allocation, OPT's too) */
     const double hi = r->delivered_nm, excess = 2.0 * r->power_elec_w + aux - p_dis;
-    traction_ctx t = {.c = c, .v = v, .p_dis = p_dis, .best_nm = -1.0, .wc = *wc};
+    traction_ctx t = {.c = c, .v = v, .p_dis = p_dis, .best_nm = -1.0, .wc = *wc, .rows = rows};
     const double lo = ev_feasible_max(traction_excess, &t, 0.0, hi, excess, 1e-9 * (1.0 + hi),
                                       1e-9 * fabs(p_dis));
     if (t.best_nm == lo) {
         *r = t.best;
     } else { /* nothing feasible, not even idling: zero traction */
         const alloc_request q = request(v, lo, wc);
-        st = alloc_side(&c->av, c->cfg->map, c->strategy, &q, r, err);
+        st = alloc_side_rows(&c->av, c->cfg->map, c->strategy, &q, rows, r, err);
     }
     r->capped = true;
     return st;
@@ -161,8 +164,8 @@ typedef struct sides {
 } sides;
 
 static ev_status allocate_sides(sim_ctx *c, double v, double tau_total, double yaw, double decel,
-                                const wheel_caps *wc, double p_dis, double p_chg, sides *sd,
-                                ev_err *err)
+                                const wheel_caps *wc, const alloc_rows *rows, double p_dis,
+                                double p_chg, sides *sd, ev_err *err)
 {
     const double r_w = c->r_w;
     sd->n = yaw != 0.0 ? 2 : 1;
@@ -178,8 +181,8 @@ static ev_status allocate_sides(sim_ctx *c, double v, double tau_total, double y
     const bool too_fast = v > c->v_dt_max;
     for (int k = 0; k < sd->n; k++) {
         const double t = too_fast && sd->tau[k] > 0.0 ? 0.0 : sd->tau[k];
-        const ev_status st =
-            allocate(c, too_fast ? c->v_dt_max : v, t, decel, wc, p_dis, p_chg, &sd->r[k], err);
+        const ev_status st = allocate(c, too_fast ? c->v_dt_max : v, t, decel, wc, rows, p_dis,
+                                      p_chg, &sd->r[k], err);
         if (st != EV_OK)
             return st;
         sd->r[k].capped = sd->r[k].capped || (too_fast && sd->tau[k] > 0.0);
@@ -208,50 +211,78 @@ static double driveline_drag_n(const alloc_vehicle *a, double v)
     return p / v;
 }
 
-/* One step from v0 to v1 over dt on grade with yaw moment: demand, allocation, battery, ledger;
- * what it did to *o (NULL: not wanted). */
-static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade, double yaw,
-                      step_out *o, ev_err *err)
+/* What a step asks alike of every strategy run over the same speeds: the demand, the wheel caps
+ * before the battery, and both drivetrains' rows at the allocation's speed. */
+typedef struct step_demand {
+    double v, a, dt, yaw;
+    veh_road_load rl; /* with the drivetrains' own drag taken out (driveline_drag_in_road_load) */
+    double roll_measured_n, aero_measured_n, moved_n;
+    double force, tau; /* total wheel force and torque */
+    wheel_caps wc;     /* adhesion and, braking, the rule */
+    double grip_n;
+    bool beyond_adhesion;
+    alloc_rows rows; /* at the speed the allocation takes: v, or the drivetrains' limit */
+} step_demand;
+
+/* The demand of a step from v0 to v1 over dt on grade with yaw moment. */
+static void demand_at(const sim_ctx *c, double v0, double v1, double dt, double grade, double yaw,
+                      step_demand *d)
 {
     const sim_config *cfg = c->cfg;
-    sim_result *res = c->res;
     const double v = 0.5 * (v0 + v1), a = (v1 - v0) / dt, r_w = c->r_w;
-    veh_road_load rl;
-    veh_road_load_eval(cfg->veh, v, grade, &rl);
-    double moved_n = 0.0;
-    const double roll_measured_n = rl.roll_n, aero_measured_n = rl.aero_n; /* as booked */
+    d->v = v;
+    d->a = a;
+    d->dt = dt;
+    d->yaw = yaw;
+    veh_road_load_eval(cfg->veh, v, grade, &d->rl);
+    d->moved_n = 0.0;
+    d->roll_measured_n = d->rl.roll_n; /* as booked */
+    d->aero_measured_n = d->rl.aero_n;
     if (cfg->driveline_drag_in_road_load) { /* counted once: as drivetrain loss */
-        moved_n = ev_fmin(driveline_drag_n(cfg->alloc, v), rl.roll_n + rl.aero_n);
-        const double from_roll = ev_fmin(moved_n, rl.roll_n);
-        rl.roll_n -= from_roll;
-        rl.aero_n -= moved_n - from_roll;
+        d->moved_n = ev_fmin(driveline_drag_n(cfg->alloc, v), d->rl.roll_n + d->rl.aero_n);
+        const double from_roll = ev_fmin(d->moved_n, d->rl.roll_n);
+        d->rl.roll_n -= from_roll;
+        d->rl.aero_n -= d->moved_n - from_roll;
     }
-    const double force = c->m_eff * a + veh_road_load_total_n(&rl);
-    const double tau = force * r_w; /* total wheel torque */
-    double p_dis, p_chg;
-    bat_power_limits(cfg->bat, &c->bat, &p_dis, &p_chg);
-    res->soc_min_reached = res->soc_min_reached || (tau > 0.0 && p_dis <= 0.0);
-    res->soc_max_reached = res->soc_max_reached || (tau < 0.0 && p_chg <= 0.0);
+    d->force = c->m_eff * a + veh_road_load_total_n(&d->rl);
+    d->tau = d->force * r_w;
     /* Per-wheel caps: adhesion on each axle's dynamic load (MODEL.md 1) and, braking, the rule
      * on the total braking force demanded. */
     double nf, nr;
     veh_normal_loads(cfg->veh, a, grade, &nf, &nr);
     const double mu = cfg->veh->adhesion;
-    wheel_caps wc = {0.5 * mu * nf * r_w, 0.5 * mu * nr * r_w};
-    const double brake_n = ev_fmax(-force, 0.0), grip_n = mu * (nf + nr) * (1.0 + 1e-9);
-    bool beyond_adhesion = brake_n > grip_n;
-    /* More longitudinal force than all four tyres can transmit: no powertrain can follow the
-     * cycle here (a step from 0 to 500 km/h in 1 ms); reported, never silently absorbed. */
-    res->beyond_grip_s += fabs(force) > grip_n ? dt : 0.0;
-    if (force < 0.0) {
+    d->wc = (wheel_caps){0.5 * mu * nf * r_w, 0.5 * mu * nr * r_w};
+    const double brake_n = ev_fmax(-d->force, 0.0);
+    d->grip_n = mu * (nf + nr) * (1.0 + 1e-9);
+    d->beyond_adhesion = brake_n > d->grip_n;
+    if (d->force < 0.0) {
         double cf, cr;
         alloc_braking_caps(cfg->alloc->braking, brake_n / (cfg->veh->mass_kg * EV_G_M_S2), nf, nr,
                            brake_n, &cf, &cr);
-        wc.front = ev_fmin(wc.front, 0.5 * cf * r_w);
-        wc.rear = ev_fmin(wc.rear, 0.5 * cr * r_w);
+        d->wc.front = ev_fmin(d->wc.front, 0.5 * cf * r_w);
+        d->wc.rear = ev_fmin(d->wc.rear, 0.5 * cr * r_w);
     }
+    alloc_rows_at(&c->av, v > c->v_dt_max ? c->v_dt_max : v, &d->rows);
+}
+
+/* The step of demand d for one strategy: allocation, battery, ledger; what it did to *o (NULL:
+ * not wanted). */
+static ev_status step_apply(sim_ctx *c, const step_demand *d, step_out *o, ev_err *err)
+{
+    const sim_config *cfg = c->cfg;
+    sim_result *res = c->res;
+    const double v = d->v, a = d->a, dt = d->dt, force = d->force, tau = d->tau;
+    double p_dis, p_chg;
+    bat_power_limits(cfg->bat, &c->bat, &p_dis, &p_chg);
+    res->soc_min_reached = res->soc_min_reached || (tau > 0.0 && p_dis <= 0.0);
+    res->soc_max_reached = res->soc_max_reached || (tau < 0.0 && p_chg <= 0.0);
+    const bool beyond_adhesion = d->beyond_adhesion;
+    /* More longitudinal force than all four tyres can transmit: no powertrain can follow the
+     * cycle here (a step from 0 to 500 km/h in 1 ms); reported, never silently absorbed. */
+    res->beyond_grip_s += fabs(force) > d->grip_n ? dt : 0.0;
     sides sd;
-    ev_status st = allocate_sides(c, v, tau, yaw, ev_fmax(-a, 0.0), &wc, p_dis, p_chg, &sd, err);
+    ev_status st = allocate_sides(c, v, tau, d->yaw, ev_fmax(-a, 0.0), &d->wc, &d->rows, p_dis,
+                                  p_chg, &sd, err);
     if (st != EV_OK)
         return st;
     /* The pack delivers no more than its discharge limit (zero at soc_min): what the aux load,
@@ -302,11 +333,11 @@ static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade,
     res->friction_j += friction;
     /* rolling and aero are the road load as given (a coast-down's A + B V and C V^2); the part
      * of it the drivetrain models already count is the separate driveline_drag term */
-    res->rolling_j += roll_measured_n * v * dt;
-    res->aero_j += aero_measured_n * v * dt;
+    res->rolling_j += d->roll_measured_n * v * dt;
+    res->aero_j += d->aero_measured_n * v * dt;
     res->kinetic_j += c->m_eff * a * v * dt;
-    res->driveline_drag_j += moved_n * v * dt;
-    res->potential_j += rl.grade_n * v * dt;
+    res->driveline_drag_j += d->moved_n * v * dt;
+    res->potential_j += d->rl.grade_n * v * dt;
     res->aux_j += cfg->aux_power_w * dt;
     res->unmet_j += unmet;
     res->undelivered_j += p_short * dt;
@@ -328,6 +359,15 @@ static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade,
                     bp.current_a,
                     force - unmet / (v * dt > 0.0 ? v * dt : 1.0)};
     return EV_OK;
+}
+
+/* One step for one strategy alone. */
+static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade, double yaw,
+                      step_out *o, ev_err *err)
+{
+    step_demand d;
+    demand_at(c, v0, v1, dt, grade, yaw, &d);
+    return step_apply(c, &d, o, err);
 }
 
 static void trace_put(sim_trace *t, size_t k, double time, double v, const step_out *o,
@@ -469,32 +509,30 @@ static void init_axles(sim_ctx *c)
     }
 }
 
-ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s, sim_result *out,
-                  sim_trace *traces, ev_err *err)
+/* A strategy's run set up: its context, its result cleared. */
+static void ctx_init(sim_ctx *c, const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s,
+                     sim_result *out)
 {
-    if (cyc->n < 2)
-        return ev_err_set(err, EV_EINVAL, "cycle", "a cycle needs at least 2 samples");
-    if (alloc_strategy_needs_map(s) && !cfg->map)
-        return ev_err_set(err, EV_EINVAL, "map", "%s needs the allocation map",
-                          alloc_strategy_name(s));
     memset(out, 0, sizeof *out);
-    sim_ctx c = {.cfg = cfg,
-                 .strategy = s,
-                 .m_eff = veh_mass_eff_kg(cfg->veh),
-                 .v_dt_max = v_max_of(cfg->alloc) * (1.0 - 1e-9),
-                 .bat = bat_state_at(cfg->bat, cfg->soc_initial, 0.0),
-                 .r_w = cfg->veh->wheel_radius_m,
-                 .inv_r_w = 1.0 / cfg->veh->wheel_radius_m,
-                 .res = out,
-                 .av = *cfg->alloc};
+    *c = (sim_ctx){.cfg = cfg,
+                   .strategy = s,
+                   .m_eff = veh_mass_eff_kg(cfg->veh),
+                   .v_dt_max = v_max_of(cfg->alloc) * (1.0 - 1e-9),
+                   .bat = bat_state_at(cfg->bat, cfg->soc_initial, 0.0),
+                   .r_w = cfg->veh->wheel_radius_m,
+                   .inv_r_w = 1.0 / cfg->veh->wheel_radius_m,
+                   .res = out,
+                   .av = *cfg->alloc};
     /* the DC link starts at the pack's open-circuit voltage (no current yet) */
-    c.av.dc_voltage_v = bat_ocv_v(cfg->bat, cfg->soc_initial);
-    init_axles(&c);
+    c->av.dc_voltage_v = bat_ocv_v(cfg->bat, cfg->soc_initial);
+    init_axles(c);
     out->duration_s = cyc->time_s[cyc->n - 1] - cyc->time_s[0];
-    const ev_status st =
-        cfg->forward ? run_forward(&c, cyc, traces, err) : run_backward(&c, cyc, traces, err);
-    if (st != EV_OK)
-        return st;
+}
+
+/* The energy balance's residual and the end SOC of a finished run. */
+static void ctx_finish(const sim_ctx *c)
+{
+    sim_result *out = c->res;
     const double rhs = out->motor_j + out->inverter_j + out->gearbox_j + out->rolling_j +
                        out->aero_j + out->friction_j + out->kinetic_j + out->potential_j +
                        out->aux_j - out->unmet_j - out->undelivered_j - out->driveline_drag_j;
@@ -504,6 +542,77 @@ ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s,
                          fabs(out->unmet_j) + fabs(out->undelivered_j) +
                          fabs(out->driveline_drag_j);
     out->residual = scale > 0.0 ? (out->terminal_j - rhs) / scale : 0.0;
-    out->soc_end = c.bat.soc;
+    out->soc_end = c->bat.soc;
+}
+
+static ev_status check_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s,
+                           ev_err *err)
+{
+    if (cyc->n < 2)
+        return ev_err_set(err, EV_EINVAL, "cycle", "a cycle needs at least 2 samples");
+    if (alloc_strategy_needs_map(s) && !cfg->map)
+        return ev_err_set(err, EV_EINVAL, "map", "%s needs the allocation map",
+                          alloc_strategy_name(s));
+    return EV_OK;
+}
+
+ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s, sim_result *out,
+                  sim_trace *traces, ev_err *err)
+{
+    const ev_status chk = check_run(cfg, cyc, s, err);
+    if (chk != EV_OK)
+        return chk;
+    sim_ctx c;
+    ctx_init(&c, cfg, cyc, s, out);
+    const ev_status st =
+        cfg->forward ? run_forward(&c, cyc, traces, err) : run_backward(&c, cyc, traces, err);
+    if (st != EV_OK)
+        return st;
+    ctx_finish(&c);
+    return EV_OK;
+}
+
+ev_status sim_run_strategies(const sim_config *cfg, const cyc_trace *cyc, const alloc_strategy *s,
+                             size_t n, sim_result *out, sim_trace *const *traces, ev_err *err)
+{
+    if (n > SIM_STRATEGIES_MAX)
+        return ev_err_set(err, EV_EINVAL, "strategies", "%zu strategies, at most %d at once", n,
+                          SIM_STRATEGIES_MAX);
+    for (size_t i = 0; i < n; i++) {
+        const ev_status chk = check_run(cfg, cyc, s[i], err);
+        if (chk != EV_OK)
+            return chk;
+    }
+    if (cfg->forward || n == 1) { /* each driver reaches its own speeds; one: nothing to share */
+        for (size_t i = 0; i < n; i++) {
+            const ev_status st = sim_run(cfg, cyc, s[i], &out[i], traces ? traces[i] : NULL, err);
+            if (st != EV_OK)
+                return st;
+        }
+        return EV_OK;
+    }
+    sim_ctx c[SIM_STRATEGIES_MAX];
+    step_out o[SIM_STRATEGIES_MAX] = {{0}};
+    for (size_t i = 0; i < n; i++)
+        ctx_init(&c[i], cfg, cyc, s[i], &out[i]);
+    for (size_t k = 0; n > 0 && k + 1 < cyc->n; k++) {
+        const double dt = cyc->time_s[k + 1] - cyc->time_s[k];
+        step_demand d;
+        demand_at(&c[0], cyc->speed_m_s[k], cyc->speed_m_s[k + 1], dt, grade_at(cyc, k),
+                  yaw_at(cfg, k), &d);
+        for (size_t i = 0; i < n; i++) {
+            sim_trace *t = traces ? traces[i] : NULL;
+            trace_put(t, k, cyc->time_s[k], cyc->speed_m_s[k], &o[i], &c[i].bat);
+            const ev_status st = step_apply(&c[i], &d, t ? &o[i] : NULL, err);
+            if (st != EV_OK)
+                return st;
+        }
+    }
+    for (size_t i = 0; i < n; i++) {
+        trace_put(traces ? traces[i] : NULL, cyc->n - 1, cyc->time_s[cyc->n - 1],
+                  cyc->speed_m_s[cyc->n - 1], &o[i], &c[i].bat);
+        out[i].n_steps = cyc->n - 1;
+        ctx_finish(&c[i]);
+    }
     return EV_OK;
 }

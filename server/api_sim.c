@@ -295,11 +295,13 @@ static int check_steps(const api_spec *s, size_t n, api_error *err)
     return 0;
 }
 
-static int run_core(const sim_config *cfg, const sim_setup *st, alloc_strategy k, sim_result *r,
-                    sim_trace *t, api_error *err)
+/* Strategies k[0..n-1] on the setup's cycle into r[i] (traces t[i], t may be NULL), stepped
+ * together (sim_run_strategies). */
+static int run_core(const sim_config *cfg, const sim_setup *st, const alloc_strategy *k, size_t n,
+                    sim_result *r, sim_trace *const *t, api_error *err)
 {
     ev_err e;
-    if (sim_run(cfg, &st->cycle, k, r, t, &e) != EV_OK)
+    if (sim_run_strategies(cfg, &st->cycle, k, n, r, t, &e) != EV_OK)
         return api_fail_core(err, strcmp(e.field, "yaw_nm") ? "" : "/cycle/yaw_moment_nm", &e);
     return 0;
 }
@@ -327,36 +329,50 @@ static double trace_interval(const api_spec *s, const cyc_trace *c, size_t n, ap
     return asked;
 }
 
-static int run_one(const api_spec *s, const sim_setup *st, alloc_strategy k, cJSON *results,
-                   sim_result *r_out, api_error *err)
+/* Every strategy of the spec, its result under results and in res[strategy]. With traces, the
+ * forward model's strategies run one at a time (each trace holds a sample per 10 ms). */
+static int run_all(const api_spec *s, const sim_setup *st, cJSON *results,
+                   sim_result res[ALLOC_STRATEGY_COUNT], api_error *err)
 {
     const sim_config cfg = run_config(s, st);
-    const size_t n = sim_step_count(&cfg, &st->cycle) + 1;
+    const size_t n = sim_step_count(&cfg, &st->cycle) + 1, ns = s->strategies.n;
     if (check_steps(s, n, err))
         return -1;
     const double interval = s->options.traces ? trace_interval(s, &st->cycle, n, err) : (double)NAN;
     if (interval < 0.0)
         return -1;
-    sim_trace t = {0};
-    double *buf = NULL;
-    if (s->options.traces) {
-        buf = calloc(N_TRACE_COLS * n, sizeof *buf);
-        if (!buf)
-            return api_fail(err, API_E_OUT_OF_MEMORY, "", "out of memory for %zu trace steps", n);
-        for (size_t c = 0; c < N_TRACE_COLS; c++)
-            *trace_column(&t, c) = buf + c * n;
-    }
-    sim_result r;
-    if (run_core(&cfg, st, k, &r, buf ? &t : NULL, err)) {
+    const size_t batch = s->options.traces && cfg.forward ? 1 : ns; /* strategies a run takes */
+    for (size_t i0 = 0; i0 < ns; i0 += batch) {
+        const size_t m = ns - i0 < batch ? ns - i0 : batch;
+        sim_trace t[ALLOC_STRATEGY_COUNT] = {{0}};
+        sim_trace *tp[ALLOC_STRATEGY_COUNT];
+        double *buf = NULL;
+        if (s->options.traces) {
+            buf = calloc(m * N_TRACE_COLS * n, sizeof *buf);
+            if (!buf)
+                return api_fail(err, API_E_OUT_OF_MEMORY, "", "out of memory for %zu trace steps",
+                                n);
+            for (size_t i = 0; i < m; i++) {
+                for (size_t c = 0; c < N_TRACE_COLS; c++)
+                    *trace_column(&t[i], c) = buf + (i * N_TRACE_COLS + c) * n;
+                tp[i] = &t[i];
+            }
+        }
+        sim_result r[ALLOC_STRATEGY_COUNT];
+        if (run_core(&cfg, st, s->strategies.v + i0, m, r, buf ? tp : NULL, err)) {
+            free(buf);
+            return -1;
+        }
+        for (size_t i = 0; i < m; i++) {
+            const alloc_strategy k = s->strategies.v[i0 + i];
+            cJSON *o = result_json(s, st, &r[i]);
+            if (buf)
+                api_put(o, "traces", traces_json(&t[i], thin_traces(&t[i], n, interval)));
+            api_put(results, alloc_strategy_name(k), o);
+            res[k] = r[i];
+        }
         free(buf);
-        return -1;
     }
-    cJSON *o = result_json(s, st, &r);
-    if (buf)
-        api_put(o, "traces", traces_json(&t, thin_traces(&t, n, interval)));
-    free(buf);
-    api_put(results, alloc_strategy_name(k), o);
-    *r_out = r;
     return 0;
 }
 
@@ -374,8 +390,11 @@ int api_simulate_core(const api_spec *s, api_cache *cache, sim_result out[ALLOC_
     }
     const sim_config cfg = run_config(s, &st);
     int rc = check_steps(s, sim_step_count(&cfg, &st.cycle) + 1, err);
+    sim_result r[ALLOC_STRATEGY_COUNT];
+    if (rc == 0)
+        rc = run_core(&cfg, &st, s->strategies.v, s->strategies.n, r, NULL, err);
     for (size_t i = 0; i < s->strategies.n && rc == 0; i++)
-        rc = run_core(&cfg, &st, s->strategies.v[i], &out[s->strategies.v[i]], NULL, err);
+        out[s->strategies.v[i]] = r[i];
     *usable_j = bat_usable_energy_j(&st.bat);
     setup_free(&st);
     if (cache)
@@ -419,12 +438,11 @@ static cJSON *simulate(const api_spec *s, const api_alloc *models, const alloc_m
         return NULL;
     cJSON *out = cJSON_CreateObject(), *results = cJSON_AddObjectToObject(out, "results");
     sim_result res[ALLOC_STRATEGY_COUNT];
-    for (size_t i = 0; i < s->strategies.n; i++)
-        if (run_one(s, &st, s->strategies.v[i], results, &res[s->strategies.v[i]], err)) {
-            cJSON_Delete(out);
-            setup_free(&st);
-            return NULL;
-        }
+    if (run_all(s, &st, results, res, err)) {
+        cJSON_Delete(out);
+        setup_free(&st);
+        return NULL;
+    }
     api_put(out, "savings_pct", api_savings_json(s, res));
     api_put(out, "cycle", api_cycle_json(&st.cycle, false));
     char own_key[65];

@@ -334,6 +334,57 @@ static void a_yaw_moment_costs_energy_and_keeps_the_ledger_closed(void)
     car_free(&c);
 }
 
+/* Strategies stepped together (sim_run_strategies) give bit for bit what each gives alone, traces
+ * included: straight, with a yaw moment (two sides), near an empty pack (the battery limits) and
+ * in the forward model. */
+static void strategies_stepped_together_give_what_each_gives_alone(void)
+{
+    car c;
+    car_init(&c, 200, 80000);
+    const cyc_trace *u = cyc_builtin_find("us06");
+    double *yaw = calloc(u->n, sizeof *yaw);
+    for (size_t k = 0; k < u->n; k++)
+        yaw[k] = 600.0 * sin(0.07 * (double)k);
+    const alloc_strategy s[] = {ALLOC_ED, ALLOC_SA, ALLOC_CA, ALLOC_ICA, ALLOC_OPT};
+    enum { NS = sizeof s / sizeof s[0] };
+    for (int variant = 0; variant < 4; variant++) {
+        c.cfg.yaw_moment_nm = variant == 1 ? yaw : NULL;
+        c.cfg.soc_initial = variant == 2 ? 0.06 : 0.9; /* soc_min 0.05: limits bind */
+        c.cfg.forward = variant == 3;
+        const size_t n = sim_step_count(&c.cfg, u) + 1;
+        double *buf = calloc(2 * NS * 4 * n, sizeof *buf);
+        sim_trace t[2][NS];
+        sim_trace *tp[NS];
+        for (int w = 0; w < 2; w++)
+            for (int i = 0; i < NS; i++) {
+                double *b = buf + ((size_t)w * NS + (size_t)i) * 4 * n;
+                t[w][i] = (sim_trace){
+                    .front_nm = b, .rear_nm = b + n, .battery_w = b + 2 * n, .soc = b + 3 * n};
+                tp[i] = &t[1][i];
+            }
+        sim_result alone[NS], together[NS];
+        for (int i = 0; i < NS; i++)
+            CHECK(sim_run(&c.cfg, u, s[i], &alone[i], &t[0][i], NULL) == EV_OK);
+        CHECK(sim_run_strategies(&c.cfg, u, s, NS, together, tp, NULL) == EV_OK);
+        for (int i = 0; i < NS; i++) {
+            CHECK(memcmp(&alone[i], &together[i], sizeof alone[i]) == 0);
+            CHECK(memcmp(t[0][i].front_nm, t[1][i].front_nm, 4 * n * sizeof *buf) == 0);
+        }
+        if (variant == 2)
+            CHECK(alone[0].soc_min_reached);
+        free(buf);
+    }
+    c.cfg.yaw_moment_nm = NULL;
+    c.cfg.forward = false;
+    sim_result r[SIM_STRATEGIES_MAX + 1];
+    alloc_strategy many[SIM_STRATEGIES_MAX + 1] = {0};
+    ev_err e;
+    CHECK(sim_run_strategies(&c.cfg, u, many, SIM_STRATEGIES_MAX + 1, r, NULL, &e) == EV_EINVAL &&
+          !strcmp(e.field, "strategies"));
+    free(yaw);
+    car_free(&c);
+}
+
 /* A drivetrain whose loss is k T^2 at its wheel (ideal inverter, lossless gearbox), no idle. */
 static dt_model *quad_dt(double k)
 {
@@ -444,6 +495,7 @@ static void no_wheel_exceeds_adhesion_and_regen_keeps_to_r13h(void)
 
 int main(void)
 {
+    strategies_stepped_together_give_what_each_gives_alone();
     a_yaw_moment_costs_energy_and_keeps_the_ledger_closed();
     forward_model_reports_the_speed_error_of_an_underpowered_car();
     road_energy_matches_a_closed_form_sum_over_the_steps();
