@@ -249,10 +249,12 @@ static bool alloc_table(mot_model *m, size_t nw, size_t nt, bool physical)
     m->idle_loss = alloc_doubles(nw);
     bool ok = m->w && m->t && m->idle_loss;
     if (physical) { /* the loss in drive, with what the inverter needs; its split apart */
-        m->drive = alloc_doubles(nw * nt * MOT_DRIVE_N);
-        m->cu = alloc_doubles(nw * nt);
-        m->fe = alloc_doubles(nw * nt);
-        m->mech = alloc_doubles(nw * nt);
+        /* not zeroed: tabulate_physical writes every node (solved, or the nearest solved one's
+         * copy), and zeroing the 0.8 MB was a tenth of a new motor's cost */
+        m->drive = malloc(nw * nt * MOT_DRIVE_N * sizeof *m->drive);
+        m->cu = malloc(nw * nt * sizeof *m->cu);
+        m->fe = malloc(nw * nt * sizeof *m->fe);
+        m->mech = malloc(nw * nt * sizeof *m->mech);
         m->idle = calloc(nw, sizeof *m->idle);
         ok = ok && m->drive && m->cu && m->fe && m->mech && m->idle;
     } else {
