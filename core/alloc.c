@@ -57,13 +57,6 @@ static double row_env(const alloc_axle *a, const dt_row *row, bool braking)
     return per_wheel(a, braking ? row->wheel_min_nm : row->wheel_max_nm);
 }
 
-/* The envelopes, traction or braking, of the rows already in out. */
-static void envelopes_of_rows(const alloc_vehicle *v, bool braking, side_env *out)
-{
-    out->front = row_env(&v->front, out->front_row, braking);
-    out->rear = row_env(&v->rear, out->rear_row, braking);
-}
-
 void alloc_rows_at(const alloc_vehicle *v, double speed_m_s, alloc_rows *out)
 {
     out->speed_m_s = speed_m_s;
@@ -84,7 +77,8 @@ static void side_envelopes_from(const alloc_vehicle *v, const alloc_rows *rows, 
     }
     out->front_row = &rows->front;
     out->rear_row = &rows->rear;
-    envelopes_of_rows(v, braking, out);
+    out->front = row_env(&v->front, out->front_row, braking);
+    out->rear = row_env(&v->rear, out->rear_row, braking);
 }
 
 static void side_envelopes(const alloc_vehicle *v, double speed, bool braking, side_env *out)

@@ -244,8 +244,8 @@ typedef struct alloc_rows {
 } alloc_rows;
 
 void alloc_rows_at(const alloc_vehicle *v, double speed_m_s, alloc_rows *out);
-/* alloc_side with the rows given (rows->speed_m_s must be req->speed_m_s; rows NULL: worked
- * out here): the same result. */
+/* alloc_side with rows lent: used where rows->speed_m_s is req->speed_m_s, else (or NULL)
+ * worked out here; the same result either way. */
 ev_status alloc_side_rows(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
                           const alloc_request *req, const alloc_rows *rows, alloc_result *out,
                           ev_err *err);

@@ -361,7 +361,7 @@ static ev_status step_apply(sim_ctx *c, const step_demand *d, step_out *o, ev_er
     return EV_OK;
 }
 
-/* One step for one strategy alone. */
+/* One step for one strategy alone (the forward model's: each driver reaches its own speeds). */
 static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade, double yaw,
                       step_out *o, ev_err *err)
 {
@@ -399,19 +399,30 @@ static double yaw_at(const sim_config *cfg, size_t k)
     return cfg->yaw_moment_nm ? 0.5 * (cfg->yaw_moment_nm[k] + cfg->yaw_moment_nm[k + 1]) : 0.0;
 }
 
-static ev_status run_backward(sim_ctx *c, const cyc_trace *cyc, sim_trace *t, ev_err *err)
+/* The backward model for n strategies stepped together (c[i], traces t[i]; t may be NULL):
+ * each step's demand once, then each strategy's allocation, battery and ledger. */
+static ev_status run_backward(sim_ctx *c, size_t n, const cyc_trace *cyc, sim_trace *const *t,
+                              ev_err *err)
 {
-    step_out o = {0};
+    step_out o[SIM_STRATEGIES_MAX] = {{0}};
     for (size_t k = 0; k + 1 < cyc->n; k++) {
         const double dt = cyc->time_s[k + 1] - cyc->time_s[k];
-        trace_put(t, k, cyc->time_s[k], cyc->speed_m_s[k], &o, &c->bat);
-        const ev_status st = step(c, cyc->speed_m_s[k], cyc->speed_m_s[k + 1], dt, grade_at(cyc, k),
-                                  yaw_at(c->cfg, k), t ? &o : NULL, err);
-        if (st != EV_OK)
-            return st;
+        step_demand d;
+        demand_at(&c[0], cyc->speed_m_s[k], cyc->speed_m_s[k + 1], dt, grade_at(cyc, k),
+                  yaw_at(c[0].cfg, k), &d);
+        for (size_t i = 0; i < n; i++) {
+            sim_trace *ti = t ? t[i] : NULL;
+            trace_put(ti, k, cyc->time_s[k], cyc->speed_m_s[k], &o[i], &c[i].bat);
+            const ev_status st = step_apply(&c[i], &d, ti ? &o[i] : NULL, err);
+            if (st != EV_OK)
+                return st;
+        }
     }
-    trace_put(t, cyc->n - 1, cyc->time_s[cyc->n - 1], cyc->speed_m_s[cyc->n - 1], &o, &c->bat);
-    c->res->n_steps = cyc->n - 1;
+    for (size_t i = 0; i < n; i++) {
+        trace_put(t ? t[i] : NULL, cyc->n - 1, cyc->time_s[cyc->n - 1], cyc->speed_m_s[cyc->n - 1],
+                  &o[i], &c[i].bat);
+        c[i].res->n_steps = cyc->n - 1;
+    }
     return EV_OK;
 }
 
@@ -565,7 +576,7 @@ ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s,
     sim_ctx c;
     ctx_init(&c, cfg, cyc, s, out);
     const ev_status st =
-        cfg->forward ? run_forward(&c, cyc, traces, err) : run_backward(&c, cyc, traces, err);
+        cfg->forward ? run_forward(&c, cyc, traces, err) : run_backward(&c, 1, cyc, &traces, err);
     if (st != EV_OK)
         return st;
     ctx_finish(&c);
@@ -583,7 +594,7 @@ ev_status sim_run_strategies(const sim_config *cfg, const cyc_trace *cyc, const 
         if (chk != EV_OK)
             return chk;
     }
-    if (cfg->forward || n == 1) { /* each driver reaches its own speeds; one: nothing to share */
+    if (cfg->forward) { /* each driver reaches its own speeds: nothing to share */
         for (size_t i = 0; i < n; i++) {
             const ev_status st = sim_run(cfg, cyc, s[i], &out[i], traces ? traces[i] : NULL, err);
             if (st != EV_OK)
@@ -592,27 +603,12 @@ ev_status sim_run_strategies(const sim_config *cfg, const cyc_trace *cyc, const 
         return EV_OK;
     }
     sim_ctx c[SIM_STRATEGIES_MAX];
-    step_out o[SIM_STRATEGIES_MAX] = {{0}};
     for (size_t i = 0; i < n; i++)
         ctx_init(&c[i], cfg, cyc, s[i], &out[i]);
-    for (size_t k = 0; n > 0 && k + 1 < cyc->n; k++) {
-        const double dt = cyc->time_s[k + 1] - cyc->time_s[k];
-        step_demand d;
-        demand_at(&c[0], cyc->speed_m_s[k], cyc->speed_m_s[k + 1], dt, grade_at(cyc, k),
-                  yaw_at(cfg, k), &d);
-        for (size_t i = 0; i < n; i++) {
-            sim_trace *t = traces ? traces[i] : NULL;
-            trace_put(t, k, cyc->time_s[k], cyc->speed_m_s[k], &o[i], &c[i].bat);
-            const ev_status st = step_apply(&c[i], &d, t ? &o[i] : NULL, err);
-            if (st != EV_OK)
-                return st;
-        }
-    }
-    for (size_t i = 0; i < n; i++) {
-        trace_put(traces ? traces[i] : NULL, cyc->n - 1, cyc->time_s[cyc->n - 1],
-                  cyc->speed_m_s[cyc->n - 1], &o[i], &c[i].bat);
-        out[i].n_steps = cyc->n - 1;
+    const ev_status st = n > 0 ? run_backward(c, n, cyc, traces, err) : EV_OK;
+    if (st != EV_OK)
+        return st;
+    for (size_t i = 0; i < n; i++)
         ctx_finish(&c[i]);
-    }
     return EV_OK;
 }
