@@ -69,19 +69,20 @@ static double pmsm_mtpa_id(const pmsm_ctx *c, double i_lim, double tol, double *
         return ev_golden_min(pmsm_current_sq, c, -i_lim, 0.0, tol);
     if (t == 0.0)
         return 0.0;
-    /* from the caller's nearby solution (a step below the root lands above it), or from above */
+    /* from the caller's nearby solution (a step below the root lands above it), or from above;
+     * i_d = (psi - s) / (2 L') without its cancellation at small i_q */
     double i_q = *i_q_io > 0.0 ? *i_q_io : t / (k * psi), i_d = 0.0;
     for (int it = 0; it < 60; it++) {
         const double s = sqrt(psi * psi + 4.0 * lp * lp * i_q * i_q);
-        i_d = (psi - s) / (2.0 * lp);
+        i_d = -2.0 * lp * i_q * i_q / (s + psi);
         const double f = k * (psi - lp * i_d) * i_q - t;
         const double fp = k * ((psi - lp * i_d) + 2.0 * lp * lp * i_q * i_q / s);
         const double step = f / fp;
         i_q -= step;
-        if (fabs(step) <= 1e-14 * i_q)
+        if (fabs(step) <= 1e-7 * i_q) /* quadratic: what is left is about its square */
             break;
     }
-    i_d = psi / (2.0 * lp) - sqrt(psi * psi / (4.0 * lp * lp) + i_q * i_q);
+    i_d = -2.0 * lp * i_q * i_q / (sqrt(psi * psi + 4.0 * lp * lp * i_q * i_q) + psi);
     *i_q_io = i_q;
     return ev_fmax(i_d, -i_lim); /* the search's domain */
 }
@@ -123,6 +124,39 @@ static bool fw_bracket(const pmsm_ctx *c, double x0, double i_mtpa, double e_mtp
     return false;
 }
 
+/* The field-weakening root by Newton's method from x0, a root found for a torque nearby: the
+ * voltage excess rises with i_d between the maximum-torque-per-volt point and MTPA, where that
+ * root lies, so from close by the steps converge quadratically. False (the caller brackets it)
+ * where a step leaves (x0 - 0.1 I_max, i_mtpa), meets a slope that is not rising, or 8 steps do
+ * not reach tol. */
+static bool fw_newton(const pmsm_ctx *c, double x0, double i_mtpa, double tol, double *out)
+{
+    const mot_physical *ph = c->ph;
+    const double dl = ph->l_d_h - ph->l_q_h, lo = x0 - 0.1 * ph->i_max_a;
+    const double v2 = ph->v_max_v * ph->v_max_v;
+    double x = x0;
+    for (int it = 0; it < 8; it++) {
+        const double d = ph->psi_m_wb + dl * x;
+        const double i_q = c->t_em / (1.5 * ph->pole_pairs * d), di_q = -i_q * dl / d;
+        double v_d, v_q;
+        pmsm_voltage(c, x, i_q, &v_d, &v_q);
+        const double e = v_d * v_d + v_q * v_q - v2;
+        const double de = 2.0 * (v_d * (ph->r_s_ohm - c->w_e * ph->l_q_h * di_q) +
+                                 v_q * (ph->r_s_ohm * di_q + c->w_e * ph->l_d_h));
+        if (!(de > 0.0))
+            return false;
+        const double step = e / de;
+        x -= step;
+        if (!(x > lo && x < i_mtpa))
+            return false;
+        if (fabs(step) <= tol) { /* quadratic: what is left is about its square */
+            *out = x;
+            return true;
+        }
+    }
+    return false;
+}
+
 /* d-axis current: MTPA, or the least field weakening that meets the voltage limit. */
 static double pmsm_id(const pmsm_ctx *c, bool *feasible, pmsm_guess *g)
 {
@@ -134,7 +168,10 @@ static double pmsm_id(const pmsm_ctx *c, bool *feasible, pmsm_guess *g)
     if (e_mtpa <= 0.0)
         return i_mtpa;
     const double v2 = c->ph->v_max_v * c->ph->v_max_v;
-    if (g->i_d_fw < 0.0) { /* a bracket around the nearby root */
+    if (g->i_d_fw < 0.0) { /* from the nearby root; else a bracket around it */
+        double x;
+        if (fw_newton(c, g->i_d_fw, i_mtpa, tol, &x))
+            return g->i_d_fw = x;
         double lo, hi, e_lo, e_hi;
         if (fw_bracket(c, g->i_d_fw, i_mtpa, e_mtpa, &lo, &hi, &e_lo, &e_hi))
             return g->i_d_fw =
@@ -169,17 +206,28 @@ static void pmsm_solve(const mot_model *m, double w, double torque_nm, double *h
     /* each pass starts from the one before, the first from the hint's point. The iron loss
      * converges by about two orders a pass (it moves the air-gap torque by a percent or so):
      * three passes from none leave it within about 1e-6 of the fixed point, and two from a
-     * neighbour's iron loss (a few percent off) about the same. */
+     * neighbour's iron loss (a few percent off) about the same. From the line through two
+     * neighbours' (the grid's next node along a speed) one pass leaves it within about 1e-5
+     * where that pass moves it by at most 1e-3; a second pass only where it moves more (near
+     * the onset of field weakening). test_mot checks the nodes against the direct solution. */
     pmsm_guess g = hint ? (pmsm_guess){hint[0], hint[1]} : (pmsm_guess){0.0, 0.0};
     double p_fe = hint && hint[2] > 0.0 ? hint[2] : 0.0;
-    const int passes = p_fe > 0.0 ? 2 : 3;
+    const bool line = p_fe > 0.0 && hint[3] > 0.0 && w > 0.0;
+    if (line)
+        p_fe = 2.0 * hint[2] - hint[3];
+    if (hint && hint[0] > 0.0 && hint[4] > 0.0 && 2.0 * hint[0] > hint[4])
+        g.i_q_mtpa = 2.0 * hint[0] - hint[4]; /* the MTPA current on the same line */
+    const int passes = p_fe > 0.0 || line ? 2 : 3;
     for (int it = 0; it < passes; it++) { /* iron and friction torque add to the air-gap torque */
         c.t_em = torque_nm + (w > 0.0 ? (p_fe + p_mech) / w : t_hyst);
         i_d = pmsm_id(&c, &feasible, &g);
         i_q = pmsm_iq(&c, i_d);
         const double psi = ev_norm(ph->psi_m_wb + ph->l_d_h * i_d, ph->l_q_h * i_q);
+        const double p_used = p_fe;
         p_fe = mot_iron_loss_w(ph, c.w_e, psi);
         t_hyst = ph->k_h * ph->pole_pairs * psi * psi / (2.0 * EV_PI);
+        if (line && fabs(p_fe - p_used) <= 1e-3 * p_fe)
+            break;
     }
     double v_d, v_q;
     pmsm_voltage(&c, i_d, i_q, &v_d, &v_q);
@@ -190,8 +238,10 @@ static void pmsm_solve(const mot_model *m, double w, double torque_nm, double *h
     out->feasible = feasible;
     mot_dq_point(ph, i_d, i_q, v_d, v_q, m->spec.dc_voltage_v, out);
     if (hint) {
+        hint[4] = hint[0];
         hint[0] = g.i_q_mtpa;
         hint[1] = g.i_d_fw;
+        hint[3] = hint[2];
         hint[2] = p_fe;
     }
 }

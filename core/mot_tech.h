@@ -32,16 +32,16 @@ typedef struct mot_param_desc {
     bool required; /* a spec giving the parameters directly must give this one */
 } mot_param_desc;
 
-#define MOT_HINT_N 3
+#define MOT_HINT_N 5
 
 typedef struct mot_tech_ops {
     /* Physical parameters from the ratings, with the voltage at base speed at design_v (<= 1)
      * times the limit; fills m->phys beyond v_max_v and base_speed_rad_s, which are set. */
     void (*derive)(mot_model *m, double design_v);
     /* Direct solution of an active operating point (no table). hint (may be NULL): MOT_HINT_N
-     * numbers of the technology's, the solution of a nearby point to start from (all zero:
-     * none), replaced by this point's; the answer is the same minimiser to the solvers'
-     * tolerances either way. */
+     * numbers of the technology's, the solution of the nearby points solved before it (the
+     * last one or two along a grid line) to start from (all zero: none), updated with this
+     * point's; the answer is the same minimiser to the solvers' tolerances either way. */
     void (*solve)(const mot_model *m, double w, double torque_nm, double *hint, mot_point *out);
     /* Idle at speed: no torque demanded. */
     void (*idle)(const mot_model *m, double w, mot_point *out);

@@ -396,6 +396,35 @@ static int cmp_double(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
+/* The table at its own nodes is the direct solution: the grid's solver starts each node from
+ * its neighbours' (their line's iron loss, one pass where that pass moves it by <= 1e-3), the
+ * direct solution from nothing (three passes). Measured: at most 2.2e-5 relative. */
+static void tabulated_nodes_equal_the_direct_solution(void)
+{
+    const mot_spec s = physical(MOT_PMSM);
+    mot_model *m = mot_model_create(&s, NULL);
+    const double t_pk = s.ratings.peak_torque_nm, w_max = s.ratings.max_speed_rad_s;
+    double worst = 0.0;
+    int n = 0;
+    for (int i = 1; i < 121; i++) { /* the grid: 121 speeds, 60 torques each side of zero */
+        const double w = w_max * i / 120.0;
+        for (int j = -60; j <= 60; j++) {
+            const double t = t_pk * j / 60.0;
+            mot_point a, b;
+            if (j == 0 || t > mot_torque_max_nm(m, w) || -t > mot_torque_min_nm(m, w) ||
+                mot_eval(m, w, t, &a, NULL) != EV_OK)
+                continue;
+            CHECK(mot_model_physical_direct(m, w, t, &b) == EV_OK);
+            worst = fmax(worst, fabs(a.loss_w - b.loss_w) / b.loss_w);
+            n++;
+        }
+    }
+    printf("  PMSM table at %d nodes: within %.2e of the direct solution\n", n, worst);
+    CHECK(n > 8000);
+    CHECK(worst < 1e-4);
+    mot_model_free(m);
+}
+
 static void tabulation_error_stays_within_its_documented_bound(void)
 {
     for (int tech = MOT_PMSM; tech <= MOT_IM; tech++) {
@@ -444,6 +473,7 @@ int main(void)
     efficiency_maps_lie_in_the_model_ranges();
     pmsm_idles_with_magnet_loss_then_field_weakening();
     a_table_sampled_from_the_physical_model_reproduces_it();
+    tabulated_nodes_equal_the_direct_solution();
     tabulation_error_stays_within_its_documented_bound();
     return CHECK_DONE();
 }
