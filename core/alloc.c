@@ -220,8 +220,11 @@ double alloc_side_torque_min_nm(const alloc_vehicle *v, double speed_m_s)
  * optimum of a split is not drawn to the nodes as it would be between straight pieces. */
 typedef struct wheel_table {
     bool present;
-    double env, idle_w;
+    double env, inv_env, idle_w;
     double loss[ROW_N + 1], slope[ROW_N + 1]; /* slope: d loss / d x, x = |tau| / env */
+    /* each cell's curve as a cubic in its own weight u, c[j][0] + u (c[j][1] + u (...)), and
+     * 1 / its width: what an evaluation reads (NaN where a node is not finite) */
+    double cubic[ROW_N][4], inv_h[ROW_N];
 } wheel_table;
 
 static double node_x(int j)
@@ -243,6 +246,23 @@ static void table_slopes(wheel_table *t)
     }
 }
 
+/* The cubic Hermite curve of each cell (nodes' losses f0, f1, slopes times the width d0, d1) in
+ * powers of u: f0 + d0 u + (3 (f1 - f0) - 2 d0 - d1) u^2 + (2 (f0 - f1) + d0 + d1) u^3. */
+static void table_cubics(wheel_table *t)
+{
+    for (int j = 0; j < ROW_N; j++) {
+        const double h = node_x(j + 1) - node_x(j);
+        const double f0 = t->loss[j], f1 = t->loss[j + 1];
+        const double d0 = h * t->slope[j], d1 = h * t->slope[j + 1];
+        const bool ok = isfinite(f0) && isfinite(f1) && isfinite(d0) && isfinite(d1);
+        t->inv_h[j] = 1.0 / h;
+        t->cubic[j][0] = ok ? f0 : (double)NAN;
+        t->cubic[j][1] = ok ? d0 : (double)NAN;
+        t->cubic[j][2] = ok ? 3.0 * (f1 - f0) - 2.0 * d0 - d1 : (double)NAN;
+        t->cubic[j][3] = ok ? 2.0 * (f0 - f1) + d0 + d1 : (double)NAN;
+    }
+}
+
 typedef struct row_tables {
     wheel_table front, rear;
 } row_tables;
@@ -256,6 +276,7 @@ static void wheel_table_build(const alloc_axle *a, double speed, bool braking, d
     dt_row row;
     dt_row_at(a->dt, speed, &row);
     t->env = row_env(a, &row, braking);
+    t->inv_env = 1.0 / t->env;
     const double sign = braking ? -1.0 : 1.0;
     wheel_eval e;
     t->idle_w = wheel_loss(a, &row, 0.0, dc_v, &e, NULL) == EV_OK ? e.loss_w : HUGE_VAL;
@@ -264,6 +285,7 @@ static void wheel_table_build(const alloc_axle *a, double speed, bool braking, d
         t->loss[j] = wheel_loss(a, &row, tau, dc_v, &e, NULL) == EV_OK ? e.loss_w : HUGE_VAL;
     }
     table_slopes(t);
+    table_cubics(t);
 }
 
 /* The tabulated loss at wheel torque tau (idle at exactly zero). */
@@ -273,12 +295,11 @@ static double wheel_table_loss(const wheel_table *t, double tau)
         return 0.0;
     if (tau == 0.0)
         return t->idle_w;
-    const double x = ev_fmin(fabs(tau) / t->env, 1.0);
+    const double x = ev_fmin(fabs(tau) * t->inv_env, 1.0);
     const int j = (int)ev_cell_index(ROW_N * sqrt(x), ROW_N - 1); /* x in [0, 1] */
-    const double x0 = node_x(j), h = node_x(j + 1) - x0;
-    const double u = ev_fmin(ev_fmax((x - x0) / h, 0.0), 1.0), u2 = u * u, u3 = u2 * u;
-    return (2 * u3 - 3 * u2 + 1) * t->loss[j] + (u3 - 2 * u2 + u) * h * t->slope[j] +
-           (-2 * u3 + 3 * u2) * t->loss[j + 1] + (u3 - u2) * h * t->slope[j + 1];
+    const double u = ev_fmin(ev_fmax((x - node_x(j)) * t->inv_h[j], 0.0), 1.0);
+    const double *c = t->cubic[j];
+    return c[0] + u * (c[1] + u * (c[2] + u * c[3]));
 }
 
 /* ---------- minimisation in r ---------- */
