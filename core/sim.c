@@ -20,6 +20,14 @@ typedef struct axle_book {
     double hist_v_scale, hist_t_scale; /* bins per m/s and per N m; 0: no histogram */
 } axle_book;
 
+/* The two sides of one step: their demands, results and how many times each counts. */
+typedef struct sides {
+    int n; /* 1: both sides alike (counted twice); 2: left and right differ */
+    double mult;
+    double tau[2];
+    alloc_result r[2];
+} sides;
+
 typedef struct sim_ctx {
     const sim_config *cfg;
     alloc_strategy strategy;
@@ -29,6 +37,12 @@ typedef struct sim_ctx {
     sim_result *res;
     alloc_vehicle av; /* cfg->alloc with the DC link at the battery's terminal voltage */
     axle_book book[2];
+    /* Standing still (no speed, torque or yaw moment) every strategy splits nothing at r = 0.5
+     * and both drivetrains idle at zero speed: where neither inverter is then active, nothing
+     * of the step (DC link, battery limits, caps) reaches that result, so it is worked out once
+     * and kept (still_ok: it may be; still_known: it is in still). */
+    bool still_ok, still_known;
+    sides still;
 } sim_ctx;
 
 /* What one step did, for traces and the forward model. */
@@ -155,18 +169,15 @@ static void axle_account(sim_ctx *c, const alloc_result *r, double mult, double 
     }
 }
 
-/* The two sides of one step: their demands, results and how many times each counts. */
-typedef struct sides {
-    int n; /* 1: both sides alike (counted twice); 2: left and right differ */
-    double mult;
-    double tau[2];
-    alloc_result r[2];
-} sides;
-
 static ev_status allocate_sides(sim_ctx *c, double v, double tau_total, double yaw, double decel,
                                 const wheel_caps *wc, const alloc_rows *rows, double p_dis,
                                 double p_chg, sides *sd, ev_err *err)
 {
+    const bool still = v == 0.0 && tau_total == 0.0 && yaw == 0.0;
+    if (still && c->still_known) {
+        *sd = c->still;
+        return EV_OK;
+    }
     const double r_w = c->r_w;
     sd->n = yaw != 0.0 ? 2 : 1;
     sd->mult = sd->n == 2 ? 1.0 : 2.0;
@@ -186,6 +197,10 @@ static ev_status allocate_sides(sim_ctx *c, double v, double tau_total, double y
         if (st != EV_OK)
             return st;
         sd->r[k].capped = sd->r[k].capped || (too_fast && sd->tau[k] > 0.0);
+    }
+    if (still && c->still_ok) {
+        c->still = *sd;
+        c->still_known = true;
     }
     return EV_OK;
 }
@@ -221,7 +236,9 @@ typedef struct step_demand {
     wheel_caps wc;     /* adhesion and, braking, the rule */
     double grip_n;
     bool beyond_adhesion;
-    alloc_rows rows; /* at the speed the allocation takes: v, or the drivetrains' limit */
+    /* at the speed the allocation takes: v, or the drivetrains' limit; standing still, not
+     * worked out (speed NaN: sim_ctx.still is the result, or the allocation works them out) */
+    alloc_rows rows;
 } step_demand;
 
 /* The demand of a step from v0 to v1 over dt on grade with yaw moment. */
@@ -262,7 +279,10 @@ static void demand_at(const sim_ctx *c, double v0, double v1, double dt, double 
         d->wc.front = ev_fmin(d->wc.front, 0.5 * cf * r_w);
         d->wc.rear = ev_fmin(d->wc.rear, 0.5 * cr * r_w);
     }
-    alloc_rows_at(&c->av, v > c->v_dt_max ? c->v_dt_max : v, &d->rows);
+    if (v == 0.0 && d->tau == 0.0 && yaw == 0.0)
+        d->rows.speed_m_s = NAN; /* standing still: what allocates works them out if it must */
+    else
+        alloc_rows_at(&c->av, v > c->v_dt_max ? c->v_dt_max : v, &d->rows);
 }
 
 /* The step of demand d for one strategy: allocation, battery, ledger; what it did to *o (NULL:
@@ -503,10 +523,15 @@ static ev_status run_forward(sim_ctx *c, const cyc_trace *cyc, sim_trace *t, ev_
 static void init_axles(sim_ctx *c)
 {
     const alloc_axle *axles[2] = {&c->cfg->alloc->front, &c->cfg->alloc->rear};
+    c->still_ok = true;
     for (int k = 0; k < 2; k++) {
         c->book[k] = (axle_book){.present = axles[k]->dt != NULL};
         if (!axles[k]->dt)
             continue;
+        dt_point idle;
+        c->still_ok = c->still_ok &&
+                      dt_eval(axles[k]->dt, 0.0, 0.0, DT_IDLE, &idle, NULL) == EV_OK &&
+                      !idle.motor.inverter_active;
         const double f = axles[k]->shared ? 0.5 : 1.0;
         sim_axle *ax = &c->res->axle[k];
         ax->hist_speed_max_m_s = dt_speed_max_m_s(axles[k]->dt);
