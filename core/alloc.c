@@ -62,7 +62,9 @@ void alloc_rows_at(const alloc_vehicle *v, double speed_m_s, alloc_rows *out)
     out->speed_m_s = speed_m_s;
     if (v->front.dt)
         dt_row_at(v->front.dt, speed_m_s, &out->front);
-    if (v->rear.dt)
+    if (v->rear.dt == v->front.dt && v->front.dt) /* one model on both axles: one row */
+        out->rear = out->front;
+    else if (v->rear.dt)
         dt_row_at(v->rear.dt, speed_m_s, &out->rear);
 }
 
@@ -109,12 +111,21 @@ static ev_status wheel_loss(const alloc_axle *a, const dt_row *row, double tau, 
     return EV_OK;
 }
 
+/* Both axles have one drivetrain model, alike shared or not: at one speed (both rows are worked
+ * out at the same speed) the same wheel torque gives the same point on either. */
+static bool same_drivetrains(const alloc_vehicle *v)
+{
+    return v->front.dt && v->rear.dt == v->front.dt && v->rear.shared == v->front.shared;
+}
+
 static ev_status side_eval(const alloc_vehicle *v, const side_env *env, double tau, double r,
                            wheel_eval *f, wheel_eval *b, ev_err *err)
 {
     const double tf = tau == 0.0 ? 0.0 : r * tau, tr = tau == 0.0 ? 0.0 : (1.0 - r) * tau;
     ev_status st = wheel_loss(&v->front, env->front_row, tf, v->dc_voltage_v, f, err);
-    if (st == EV_OK)
+    if (st == EV_OK && tr == tf && same_drivetrains(v)) /* the rear's is the front's */
+        *b = *f;
+    else if (st == EV_OK)
         st = wheel_loss(&v->rear, env->rear_row, tr, v->dc_voltage_v, b, err);
     return st;
 }
