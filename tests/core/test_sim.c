@@ -7,6 +7,7 @@
 #include "sim.h"
 
 #include <stdlib.h>
+#include <string.h>
 
 static const double R_W = 0.36;
 
@@ -224,6 +225,63 @@ static void an_empty_pack_stops_delivering_and_says_how_much_was_not_delivered(v
     c.cfg.aux_power_w = 300.0;
     CHECK(sim_run(&c.cfg, &still, ALLOC_ED, &r, NULL, NULL) == EV_OK);
     CHECK(r.undelivered_j == 0.0 && r.undelivered_s == 0.0 && !r.soc_min_reached);
+    car_free(&c);
+}
+
+/* Standing still, a run keeps the split it worked out the first time (sim.c: it reads nothing
+ * of the step); before and after driving, whatever the battery's state then, each such step
+ * books the four drivetrains' idle loss at zero speed: by hand, the polynomial's 100 W constant
+ * each, no inverter loss (gates off), no gearbox spin loss at zero speed. */
+static void standing_still_books_the_idle_losses_before_and_after_driving(void)
+{
+    car c;
+    car_init(&c, 200, 80000);
+    enum { N = 101 };
+    double t[N], v[N], motor[N], inverter[N], gearbox[N];
+    for (int k = 0; k < N; k++) { /* 30 s still, 0 -> 10 -> 0 m/s over 40 s, 30 s still */
+        t[k] = k;
+        v[k] = k <= 30 || k >= 70 ? 0.0 : k < 40 ? k - 30.0 : k > 60 ? 70.0 - k : 10.0;
+    }
+    const cyc_trace cyc = {"still-drive-still", "", N, t, v, NULL};
+    for (int st = ALLOC_ED; st < ALLOC_STRATEGY_COUNT; st++) {
+        sim_trace tr = {.motor_w = motor, .inverter_w = inverter, .gearbox_w = gearbox};
+        sim_result r;
+        CHECK(sim_run(&c.cfg, &cyc, (alloc_strategy)st, &r, &tr, NULL) == EV_OK);
+        int bad = 0;
+        for (int k = 1; k < N; k++) { /* sample k: the step from k - 1 to k */
+            if (v[k - 1] != 0.0 || v[k] != 0.0)
+                continue;
+            bad += motor[k] != 400.0 || inverter[k] != 0.0 || gearbox[k] != 0.0;
+        }
+        CHECK(bad == 0);
+        CHECK(motor[50] > 400.0); /* driving: more than idling */
+        CHECK(fabs(r.residual) < 1e-12);
+    }
+    car_free(&c);
+}
+
+/* One model on both axles is evaluated once where both get the same wheel torque (alloc.c);
+ * the same car with a second, separately built but identical rear model takes the other path
+ * and gives the same bits (CA and ICA with the one car's map: a map is a function of what the
+ * models are, not of where). */
+static void one_model_on_both_axles_gives_what_two_identical_models_give(void)
+{
+    car c;
+    car_init(&c, 200, 80000);
+    dt_model *rear = poly_dt(200, 80000);
+    alloc_vehicle two = c.alloc;
+    two.rear.dt = rear;
+    sim_config cfg2 = c.cfg;
+    cfg2.alloc = &two;
+    const cyc_trace *u = cyc_builtin_find("udds");
+    for (int st = ALLOC_ED; st < ALLOC_STRATEGY_COUNT; st++) {
+        static sim_result a, b;
+        CHECK(sim_run(&c.cfg, u, (alloc_strategy)st, &a, NULL, NULL) == EV_OK);
+        CHECK(sim_run(&cfg2, u, (alloc_strategy)st, &b, NULL, NULL) == EV_OK);
+        CHECK(memcmp(&a, &b, sizeof a) == 0);
+        CHECK(a.motor_j > 0.0);
+    }
+    dt_model_free(rear);
     car_free(&c);
 }
 
@@ -503,6 +561,8 @@ int main(void)
     an_underpowered_car_misses_the_trace_without_nan();
     a_full_battery_takes_no_regen_and_says_so();
     an_empty_pack_stops_delivering_and_says_how_much_was_not_delivered();
+    standing_still_books_the_idle_losses_before_and_after_driving();
+    one_model_on_both_axles_gives_what_two_identical_models_give();
     a_cycle_beyond_the_tyres_grip_is_reported();
     regen_is_capped_by_the_charge_current_limit();
     traction_is_capped_by_the_discharge_current_limit();
