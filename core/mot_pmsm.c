@@ -195,6 +195,17 @@ static double pmsm_id(const pmsm_ctx *c, bool *feasible, pmsm_guess *g)
     return g->i_d_fw = ev_feasible_max(pmsm_voltage_excess, c, lo, i_mtpa, e_mtpa, tol, 1e-12 * v2);
 }
 
+/* pmsm_solve's hint (MOT_HINT_N): the last node's MTPA current, field-weakening current and
+ * iron loss; the MTPA current and iron loss of the two nodes before it (0: none). */
+enum { H_IQ, H_ID_FW, H_FE, H_FE_1, H_IQ_1, H_FE_2, H_IQ_2 };
+
+/* The next of evenly spaced values on a smooth curve after a, b, c (the latest first): the
+ * parabola through the three, or the line through a and b where c is 0 (none yet). */
+static double next_on_curve(double a, double b, double c)
+{
+    return c > 0.0 ? 3.0 * (a - b) + c : 2.0 * a - b;
+}
+
 static void pmsm_solve(const mot_model *m, double w, double torque_nm, double *hint, mot_point *out)
 {
     const mot_physical *ph = &m->phys;
@@ -206,17 +217,21 @@ static void pmsm_solve(const mot_model *m, double w, double torque_nm, double *h
     /* each pass starts from the one before, the first from the hint's point. The iron loss
      * converges by about two orders a pass (it moves the air-gap torque by a percent or so):
      * three passes from none leave it within about 1e-6 of the fixed point, and two from a
-     * neighbour's iron loss (a few percent off) about the same. From the line through two
-     * neighbours' (the grid's next node along a speed) one pass leaves it within about 1e-5
-     * where that pass moves it by at most 1e-3; a second pass only where it moves more (near
-     * the onset of field weakening). test_mot checks the nodes against the direct solution. */
-    pmsm_guess g = hint ? (pmsm_guess){hint[0], hint[1]} : (pmsm_guess){0.0, 0.0};
-    double p_fe = hint && hint[2] > 0.0 ? hint[2] : 0.0;
-    const bool line = p_fe > 0.0 && hint[3] > 0.0 && w > 0.0;
+     * neighbour's iron loss (a few percent off) about the same. From the parabola through the
+     * last three nodes' (the line through two for the second; the nodes of a grid's speed, in
+     * order) one pass leaves it within about 1e-5 where that pass moves it by at most 1e-3; a
+     * second pass only where it moves more (about one node in ten, near the onset of field
+     * weakening). The MTPA current starts from its own parabola. test_mot checks the nodes
+     * against the direct solution. */
+    pmsm_guess g = hint ? (pmsm_guess){hint[H_IQ], hint[H_ID_FW]} : (pmsm_guess){0.0, 0.0};
+    double p_fe = hint && hint[H_FE] > 0.0 ? hint[H_FE] : 0.0;
+    const bool line = p_fe > 0.0 && hint[H_FE_1] > 0.0 && w > 0.0;
     if (line)
-        p_fe = 2.0 * hint[2] - hint[3];
-    if (hint && hint[0] > 0.0 && hint[4] > 0.0 && 2.0 * hint[0] > hint[4])
-        g.i_q_mtpa = 2.0 * hint[0] - hint[4]; /* the MTPA current on the same line */
+        p_fe = next_on_curve(hint[H_FE], hint[H_FE_1], hint[H_FE_2]);
+    if (hint && hint[H_IQ] > 0.0 && hint[H_IQ_1] > 0.0) {
+        const double q = next_on_curve(hint[H_IQ], hint[H_IQ_1], hint[H_IQ_2]);
+        g.i_q_mtpa = q > 0.0 ? q : hint[H_IQ];
+    }
     const int passes = p_fe > 0.0 || line ? 2 : 3;
     for (int it = 0; it < passes; it++) { /* iron and friction torque add to the air-gap torque */
         c.t_em = torque_nm + (w > 0.0 ? (p_fe + p_mech) / w : t_hyst);
@@ -238,11 +253,13 @@ static void pmsm_solve(const mot_model *m, double w, double torque_nm, double *h
     out->feasible = feasible;
     mot_dq_point(ph, i_d, i_q, v_d, v_q, m->spec.dc_voltage_v, out);
     if (hint) {
-        hint[4] = hint[0];
-        hint[0] = g.i_q_mtpa;
-        hint[1] = g.i_d_fw;
-        hint[3] = hint[2];
-        hint[2] = p_fe;
+        hint[H_IQ_2] = hint[H_IQ_1];
+        hint[H_IQ_1] = hint[H_IQ];
+        hint[H_IQ] = g.i_q_mtpa;
+        hint[H_ID_FW] = g.i_d_fw;
+        hint[H_FE_2] = hint[H_FE_1];
+        hint[H_FE_1] = hint[H_FE];
+        hint[H_FE] = p_fe;
     }
 }
 

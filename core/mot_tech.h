@@ -32,7 +32,7 @@ typedef struct mot_param_desc {
     bool required; /* a spec giving the parameters directly must give this one */
 } mot_param_desc;
 
-#define MOT_HINT_N 5
+#define MOT_HINT_N 7
 
 typedef struct mot_tech_ops {
     /* Physical parameters from the ratings, with the voltage at base speed at design_v (<= 1)
