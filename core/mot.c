@@ -270,6 +270,20 @@ static double torque_shift(const mot_model *m, double w)
     return m->ops && m->ops->torque_shift ? m->ops->torque_shift(m, w) : 0.0;
 }
 
+/* One node (i, j) of a physical model's table solved from hint (mot_tech_ops.solve). */
+static void solve_node(mot_model *m, size_t i, int j, double shift, double *hint)
+{
+    mot_point p;
+    m->ops->solve(m, m->w[i], m->t[j] - shift, hint, &p);
+    const size_t k = i * m->nt + (size_t)j;
+    const double drive[MOT_DRIVE_N] = {p.loss_w, p.current_peak_a, p.modulation_index,
+                                       p.power_factor};
+    memcpy(m->drive + k * MOT_DRIVE_N, drive, sizeof drive);
+    m->cu[k] = p.copper_w;
+    m->fe[k] = p.iron_w;
+    m->mech[k] = p.mech_w;
+}
+
 /* Evaluate the physical model on a grid: speeds 0..w_max, torques across both envelopes (in the
  * table's torque: the shaft torque plus the technology's shift at each speed). */
 static void tabulate_physical(mot_model *m)
@@ -305,22 +319,15 @@ static void tabulate_physical(mot_model *m)
             j_hi++;
         while (j_lo > 0 && m->t[j_lo] > lim_lo)
             j_lo--;
-        /* outwards from T = 0 on each side, each node starting from its neighbour's solution */
-        for (int side = 0; side < 2; side++) {
-            double hint[MOT_HINT_N] = {0};
-            const int step = side ? -1 : 1, last = side ? j_lo : j_hi;
-            for (int j = side ? n0 - 1 : n0; side ? j >= last : j <= last; j += step) {
-                mot_point p;
-                m->ops->solve(m, m->w[i], m->t[j] - shift, hint, &p);
-                const size_t k = i * m->nt + (size_t)j;
-                const double drive[MOT_DRIVE_N] = {p.loss_w, p.current_peak_a, p.modulation_index,
-                                                   p.power_factor};
-                memcpy(m->drive + k * MOT_DRIVE_N, drive, sizeof drive);
-                m->cu[k] = p.copper_w;
-                m->fe[k] = p.iron_w;
-                m->mech[k] = p.mech_w;
-            }
-        }
+        /* outwards from T = 0 on each side, each node starting from its neighbour's solution;
+         * the two sides' chains side by side, so that the processor overlaps their solutions
+         * (each waits on its own square roots and divisions, not on the other's) */
+        double hint[2][MOT_HINT_N] = {{0}};
+        const int len[2] = {j_hi - n0 + 1, n0 - j_lo}; /* n0..j_hi and n0 - 1 down to j_lo */
+        for (int s = 0; s < len[0] || s < len[1]; s++)
+            for (int side = 0; side < 2; side++)
+                if (s < len[side])
+                    solve_node(m, i, side ? n0 - 1 - s : n0 + s, shift, hint[side]);
         double *const arr[] = {m->cu, m->fe, m->mech};
         for (size_t j = 0; j < m->nt; j++) {
             const size_t js = j < (size_t)j_lo ? (size_t)j_lo : j > (size_t)j_hi ? (size_t)j_hi : j;

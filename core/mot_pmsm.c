@@ -124,20 +124,32 @@ static bool fw_bracket(const pmsm_ctx *c, double x0, double i_mtpa, double e_mtp
     return false;
 }
 
+/* Left of the MTPA point by more than margin: the current's magnitude still falls towards it
+ * along the torque's curve, d|i|^2 / d i_d = 2 (i_d - i_q^2 (L_d - L_q) / D) < 0, with
+ * D = psi_m + (L_d - L_q) i_d. */
+static bool left_of_mtpa(const mot_physical *ph, double i_d, double i_q, double d)
+{
+    return i_d - i_q * i_q * (ph->l_d_h - ph->l_q_h) / d < -1e-6 * ph->i_max_a;
+}
+
 /* The field-weakening root by Newton's method from x0, a root found for a torque nearby: the
  * voltage excess rises with i_d between the maximum-torque-per-volt point and MTPA, where that
  * root lies, so from close by the steps converge quadratically. False (the caller brackets it)
  * where a step leaves (x0 - 0.1 I_max, i_mtpa), meets a slope that is not rising, or 8 steps do
- * not reach tol. */
+ * not reach tol. i_mtpa NaN: not known; every step then stays left of MTPA by the current's
+ * slope (left_of_mtpa), which puts MTPA itself beyond the voltage limit. */
 static bool fw_newton(const pmsm_ctx *c, double x0, double i_mtpa, double tol, double *out)
 {
     const mot_physical *ph = c->ph;
     const double dl = ph->l_d_h - ph->l_q_h, lo = x0 - 0.1 * ph->i_max_a;
     const double v2 = ph->v_max_v * ph->v_max_v;
+    const bool known = !isnan(i_mtpa);
     double x = x0;
     for (int it = 0; it < 8; it++) {
         const double d = ph->psi_m_wb + dl * x;
         const double i_q = c->t_em / (1.5 * ph->pole_pairs * d), di_q = -i_q * dl / d;
+        if (!known && !left_of_mtpa(ph, x, i_q, d))
+            return false;
         double v_d, v_q;
         pmsm_voltage(c, x, i_q, &v_d, &v_q);
         const double e = v_d * v_d + v_q * v_q - v2;
@@ -147,9 +159,12 @@ static bool fw_newton(const pmsm_ctx *c, double x0, double i_mtpa, double tol, d
             return false;
         const double step = e / de;
         x -= step;
-        if (!(x > lo && x < i_mtpa))
+        if (!(x > lo && (!known || x < i_mtpa)))
             return false;
         if (fabs(step) <= tol) { /* quadratic: what is left is about its square */
+            const double d1 = ph->psi_m_wb + dl * x;
+            if (!known && !left_of_mtpa(ph, x, c->t_em / (1.5 * ph->pole_pairs * d1), d1))
+                return false;
             *out = x;
             return true;
         }
@@ -162,8 +177,17 @@ static double pmsm_id(const pmsm_ctx *c, bool *feasible, pmsm_guess *g)
 {
     const double i_lim = 1.5 * c->ph->i_max_a;
     const double tol = 1e-9 * c->ph->i_max_a;
-    const double i_mtpa = pmsm_mtpa_id(c, i_lim, tol, &g->i_q_mtpa);
     *feasible = true;
+    /* deep in field weakening (the nearby root, and this one, left of MTPA): the root without
+     * MTPA's own solution; a salient machine's (the MTPA of a machine without saliency is a
+     * search) */
+    const mot_physical *ph = c->ph;
+    if (g->i_d_fw < 0.0 && c->t_em != 0.0 && ph->l_q_h - ph->l_d_h > 1e-6 * ph->l_q_h) {
+        double x;
+        if (fw_newton(c, g->i_d_fw, (double)NAN, tol, &x))
+            return g->i_d_fw = x;
+    }
+    const double i_mtpa = pmsm_mtpa_id(c, i_lim, tol, &g->i_q_mtpa);
     const double e_mtpa = pmsm_voltage_excess(c, i_mtpa);
     if (e_mtpa <= 0.0)
         return i_mtpa;
@@ -308,8 +332,15 @@ static void derive_pmsm(mot_model *m, double design_v)
     ph->pole_pairs = 4;
     /* Per unit (psi_m = 1, I_max = 1): MTPA angle, torque and flux at base speed. */
     const mot_physical pu = {.pole_pairs = 4, .psi_m_wb = 1.0, .l_d_h = kappa, .l_q_h = xi * kappa};
+    /* the torque per unit current over the current angle, on a grid of 2001 angles: only near
+     * the maximum, which the angle's closed form places (d/dbeta of cos b + L sin b cos b,
+     * L = (xi - 1) kappa, is zero where 2 L sin^2 b + sin b - L = 0); the torque is unimodal in
+     * the angle, so the grid's best is among its neighbours */
+    const double l_pu = (xi - 1.0) * kappa;
+    const double beta_star = asin((sqrt(1.0 + 8.0 * l_pu * l_pu) - 1.0) / (4.0 * l_pu));
+    const int k_star = (int)(beta_star / (0.5 * EV_PI) * 2000.0);
     double beta_best = 0.0, t_best = 0.0;
-    for (int k = 0; k <= 2000; k++) { /* the torque per unit current over the current angle */
+    for (int k = k_star > 3 ? k_star - 3 : 0; k <= 2000 && k <= k_star + 4; k++) {
         const double beta = 0.5 * EV_PI * k / 2000.0;
         const double id = -sin(beta), iq = cos(beta);
         const double t = 1.5 * pu.pole_pairs * (iq + (pu.l_d_h - pu.l_q_h) * id * iq);
