@@ -56,10 +56,13 @@ static double pmsm_voltage_excess(const void *ctx, double i_d)
 
 /* MTPA in closed form for a salient machine (L_q > L_d): on the MTPA curve
  * i_d = psi / (2 L') - sqrt(psi^2 / (4 L'^2) + i_q^2) with L' = L_q - L_d (the stationarity of
- * |i|^2 under T = k (psi - L' i_d) i_q), and the torque along it rises convexly with i_q, so
- * Newton from i_q = T / (k psi) (above the root: reluctance torque only helps) converges
- * monotonically in a few steps. The same minimiser as a search of |i|^2 over i_d; a machine
- * without saliency (or with L_d > L_q, never derived) keeps the search. */
+ * |i|^2 under T = k (psi - L' i_d) i_q), so that T = k i_q (psi + s) / 2 with
+ * s = sqrt(psi^2 + 4 L'^2 i_q^2): with u = 2 T / k, i_q is the positive root of the quartic
+ * g = 4 L'^2 i_q^4 + 2 u psi i_q - u^2, which is convex for i_q > 0, so Newton converges
+ * monotonically from above the root (from i_q = T / (k psi): reluctance torque only helps)
+ * and after one step from below; its steps need no square root. The same minimiser as a
+ * search of |i|^2 over i_d; a machine without saliency (or with L_d > L_q, never derived) keeps
+ * the search. */
 static double pmsm_mtpa_id(const pmsm_ctx *c, double i_lim, double tol, double *i_q_io)
 {
     const mot_physical *ph = c->ph;
@@ -69,20 +72,19 @@ static double pmsm_mtpa_id(const pmsm_ctx *c, double i_lim, double tol, double *
         return ev_golden_min(pmsm_current_sq, c, -i_lim, 0.0, tol);
     if (t == 0.0)
         return 0.0;
-    /* from the caller's nearby solution (a step below the root lands above it), or from above;
-     * i_d = (psi - s) / (2 L') without its cancellation at small i_q */
-    double i_q = *i_q_io > 0.0 ? *i_q_io : t / (k * psi), i_d = 0.0;
+    const double u = 2.0 * t / k, a4 = 4.0 * lp * lp, a1 = 2.0 * u * psi, a0 = u * u;
+    /* from the caller's nearby solution, or from above */
+    double i_q = *i_q_io > 0.0 ? *i_q_io : t / (k * psi);
     for (int it = 0; it < 60; it++) {
-        const double s = sqrt(psi * psi + 4.0 * lp * lp * i_q * i_q);
-        i_d = -2.0 * lp * i_q * i_q / (s + psi);
-        const double f = k * (psi - lp * i_d) * i_q - t;
-        const double fp = k * ((psi - lp * i_d) + 2.0 * lp * lp * i_q * i_q / s);
-        const double step = f / fp;
+        const double q2 = i_q * i_q;
+        const double g = (a4 * q2 * q2 - a0) + a1 * i_q, gp = 4.0 * a4 * q2 * i_q + a1;
+        const double step = g / gp;
         i_q -= step;
         if (fabs(step) <= 1e-7 * i_q) /* quadratic: what is left is about its square */
             break;
     }
-    i_d = -2.0 * lp * i_q * i_q / (sqrt(psi * psi + 4.0 * lp * lp * i_q * i_q) + psi);
+    /* i_d = (psi - s) / (2 L') without its cancellation at small i_q */
+    const double i_d = -2.0 * lp * i_q * i_q / (sqrt(psi * psi + a4 * i_q * i_q) + psi);
     *i_q_io = i_q;
     return ev_fmax(i_d, -i_lim); /* the search's domain */
 }
