@@ -62,9 +62,17 @@ static double bench_drivetrains(void)
     double sink = 0.0;
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
         const dt_spec s = drivetrain(cases[c].tech, cases[c].kind);
-        double t0 = now_s();
-        dt_model *d = dt_model_create(&s, NULL);
-        const double t_build = now_s() - t0;
+        /* the first build (its tables' memory touched for the first time) and the best of 5 */
+        double t_first = 0.0, t_build = HUGE_VAL, t0;
+        dt_model *d = NULL;
+        for (int k = 0; k < 5; k++) {
+            dt_model_free(d);
+            t0 = now_s();
+            d = dt_model_create(&s, NULL);
+            const double t = now_s() - t0;
+            t_first = k ? t_first : t;
+            t_build = fmin(t_build, t);
+        }
         const long n = 2000000;
         t0 = now_s();
         for (long i = 0; i < n; i++) {
@@ -75,8 +83,9 @@ static double bench_drivetrains(void)
                 sink += p.loss_w;
         }
         const double t_eval = now_s() - t0;
-        printf("drivetrain loss evaluation, %-27s %6.1f ns   (model built in %.2f ms%s)\n",
-               cases[c].name, t_eval / (double)n * 1e9, t_build * 1e3,
+        printf("drivetrain loss evaluation, %-27s %6.1f ns   (model built in %.2f ms, the first "
+               "%.2f ms%s)\n",
+               cases[c].name, t_eval / (double)n * 1e9, t_build * 1e3, t_first * 1e3,
                cases[c].kind == MOT_LOSS_PHYSICAL && cases[c].tech != MOT_SRM ? "; goal <= 1 ms"
                                                                               : "");
         dt_model_free(d);
