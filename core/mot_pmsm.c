@@ -251,14 +251,14 @@ static void pmsm_solve(const mot_model *m, double w, double torque_nm, double *h
      * against the direct solution. */
     pmsm_guess g = hint ? (pmsm_guess){hint[H_IQ], hint[H_ID_FW]} : (pmsm_guess){0.0, 0.0};
     double p_fe = hint && hint[H_FE] > 0.0 ? hint[H_FE] : 0.0;
-    const bool line = p_fe > 0.0 && hint[H_FE_1] > 0.0 && w > 0.0;
-    if (line)
+    const bool on_curve = p_fe > 0.0 && hint[H_FE_1] > 0.0 && w > 0.0;
+    if (on_curve)
         p_fe = next_on_curve(hint[H_FE], hint[H_FE_1], hint[H_FE_2]);
     if (hint && hint[H_IQ] > 0.0 && hint[H_IQ_1] > 0.0) {
         const double q = next_on_curve(hint[H_IQ], hint[H_IQ_1], hint[H_IQ_2]);
         g.i_q_mtpa = q > 0.0 ? q : hint[H_IQ];
     }
-    const int passes = p_fe > 0.0 || line ? 2 : 3;
+    const int passes = p_fe > 0.0 || on_curve ? 2 : 3;
     for (int it = 0; it < passes; it++) { /* iron and friction torque add to the air-gap torque */
         c.t_em = torque_nm + (w > 0.0 ? (p_fe + p_mech) / w : t_hyst);
         i_d = pmsm_id(&c, &feasible, &g);
@@ -267,7 +267,7 @@ static void pmsm_solve(const mot_model *m, double w, double torque_nm, double *h
         const double p_used = p_fe;
         p_fe = mot_iron_loss_w(ph, c.w_e, psi);
         t_hyst = ph->k_h * ph->pole_pairs * psi * psi / (2.0 * EV_PI);
-        if (line && fabs(p_fe - p_used) <= 1e-3 * p_fe)
+        if (on_curve && fabs(p_fe - p_used) <= 1e-3 * p_fe)
             break;
     }
     double v_d, v_q;
