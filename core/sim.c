@@ -169,11 +169,11 @@ static void axle_account(sim_ctx *c, const alloc_result *r, double mult, double 
     }
 }
 
-static ev_status allocate_sides(sim_ctx *c, double v, double tau_total, double yaw, double decel,
-                                const wheel_caps *wc, const alloc_rows *rows, double p_dis,
-                                double p_chg, sides *sd, ev_err *err)
+/* still: standing still (step_demand.still). */
+static ev_status allocate_sides(sim_ctx *c, bool still, double v, double tau_total, double yaw,
+                                double decel, const wheel_caps *wc, const alloc_rows *rows,
+                                double p_dis, double p_chg, sides *sd, ev_err *err)
 {
-    const bool still = v == 0.0 && tau_total == 0.0 && yaw == 0.0;
     if (still && c->still_known) {
         *sd = c->still;
         return EV_OK;
@@ -236,6 +236,7 @@ typedef struct step_demand {
     wheel_caps wc;     /* adhesion and, braking, the rule */
     double grip_n;
     bool beyond_adhesion;
+    bool still; /* standing still: no speed, torque or yaw moment */
     /* at the speed the allocation takes: v, or the drivetrains' limit; standing still, not
      * worked out (speed NaN: sim_ctx.still is the result, or the allocation works them out) */
     alloc_rows rows;
@@ -279,7 +280,8 @@ static void demand_at(const sim_ctx *c, double v0, double v1, double dt, double 
         d->wc.front = ev_fmin(d->wc.front, 0.5 * cf * r_w);
         d->wc.rear = ev_fmin(d->wc.rear, 0.5 * cr * r_w);
     }
-    if (v == 0.0 && d->tau == 0.0 && yaw == 0.0)
+    d->still = v == 0.0 && d->tau == 0.0 && yaw == 0.0;
+    if (d->still)
         d->rows.speed_m_s = NAN; /* standing still: what allocates works them out if it must */
     else
         alloc_rows_at(&c->av, v > c->v_dt_max ? c->v_dt_max : v, &d->rows);
@@ -301,8 +303,8 @@ static ev_status step_apply(sim_ctx *c, const step_demand *d, step_out *o, ev_er
      * cycle here (a step from 0 to 500 km/h in 1 ms); reported, never silently absorbed. */
     res->beyond_grip_s += fabs(force) > d->grip_n ? dt : 0.0;
     sides sd;
-    ev_status st = allocate_sides(c, v, tau, d->yaw, ev_fmax(-a, 0.0), &d->wc, &d->rows, p_dis,
-                                  p_chg, &sd, err);
+    ev_status st = allocate_sides(c, d->still, v, tau, d->yaw, ev_fmax(-a, 0.0), &d->wc, &d->rows,
+                                  p_dis, p_chg, &sd, err);
     if (st != EV_OK)
         return st;
     /* The pack delivers no more than its discharge limit (zero at soc_min): what the aux load,
