@@ -335,10 +335,11 @@ static ev_status step_apply(sim_ctx *c, const step_demand *d, step_out *o, ev_er
         bound = bound || sd.r[k].cap_bound;
         axle_account(c, &sd.r[k], sd.mult, v, w, dt);
     }
-    const bool front_on = sd.r[0].front_nm != 0.0 || (sd.n == 2 && sd.r[1].front_nm != 0.0);
-    const bool rear_on = sd.r[0].rear_nm != 0.0 || (sd.n == 2 && sd.r[1].rear_nm != 0.0);
-    if (v > 0.0 && c->book[0].present && c->book[1].present && front_on != rear_on)
-        res->single_axle_s += dt;
+    if (v > 0.0 && c->book[0].present && c->book[1].present) {
+        const bool front_on = sd.r[0].front_nm != 0.0 || (sd.n == 2 && sd.r[1].front_nm != 0.0);
+        const bool rear_on = sd.r[0].rear_nm != 0.0 || (sd.n == 2 && sd.r[1].rear_nm != 0.0);
+        res->single_axle_s += front_on != rear_on ? dt : 0.0;
+    }
     /* the sides' sums once (the ledger's and the trace's) */
     const double motor_w = SIDES_SUM(&sd, front_motor_w) + SIDES_SUM(&sd, rear_motor_w);
     const double inverter_w = SIDES_SUM(&sd, front_inverter_w) + SIDES_SUM(&sd, rear_inverter_w);
