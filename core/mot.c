@@ -276,8 +276,10 @@ static void solve_node(mot_model *m, size_t i, int j, double shift, double *hint
     mot_point p;
     m->ops->solve(m, m->w[i], m->t[j] - shift, hint, &p);
     const size_t k = i * m->nt + (size_t)j;
-    const double drive[MOT_DRIVE_N] = {p.loss_w, p.current_peak_a, p.modulation_index,
-                                       p.power_factor};
+    const bool sq = m->ops->drive_from_squares;
+    const double drive[MOT_DRIVE_N] = {
+        p.loss_w, sq ? p.current_peak_a * p.current_peak_a : p.current_peak_a,
+        sq ? p.modulation_index * p.modulation_index : p.modulation_index, p.power_factor};
     memcpy(m->drive + k * MOT_DRIVE_N, drive, sizeof drive);
     m->cu[k] = p.copper_w;
     m->fe[k] = p.iron_w;
@@ -646,8 +648,9 @@ static ev_status eval_row(const mot_model *m, const mot_row *row, double torque_
     out->copper_w = split ? bilinear(m->cu, m->nt, i, j, u, v) : 0.0;
     out->iron_w = split ? bilinear(m->fe, m->nt, i, j, u, v) : 0.0;
     out->mech_w = split ? bilinear(m->mech, m->nt, i, j, u, v) : 0.0;
-    out->current_peak_a = q[1];
-    out->modulation_index = q[2];
+    const bool sq = m->ops->drive_from_squares;
+    out->current_peak_a = sq ? sqrt(ev_fmax(q[1], 0.0)) : q[1];
+    out->modulation_index = sq ? sqrt(ev_fmax(q[2], 0.0)) : q[2];
     out->power_factor = ev_fmax(-1.0, ev_fmin(1.0, q[3]));
     out->inverter_active = true;
     out->feasible = true;

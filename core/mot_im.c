@@ -158,6 +158,7 @@ const mot_tech_ops mot_im_ops = {
     .idle = mot_idle_unexcited,
     .torque_shift = im_torque_shift,
     .tabulated = true,
+    .drive_from_squares = true,
     .idle_tabulated = false,
     .params = params,
     .n_params = sizeof params / sizeof params[0],

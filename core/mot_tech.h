@@ -49,7 +49,12 @@ typedef struct mot_tech_ops {
      * a node lies where the loss has a kink off T = 0: the IM's loss-minimising flux makes its
      * loss a V in the electromagnetic torque, with its point at T = -T_friction(w). */
     double (*torque_shift)(const mot_model *m, double w);
-    bool tabulated;               /* solve is costly: tabulated on the model's grid at creation */
+    bool tabulated; /* solve is costly: tabulated on the model's grid at creation */
+    /* the table holds the squares of current and modulation index: the IM's loss-minimising
+     * flux makes current and voltage grow as the square root of the electromagnetic torque
+     * from the table's zero column, which a linear interpolation of the quantities themselves
+     * misses (it had the inverter's loss at light load up to 47 % low; test_mot) */
+    bool drive_from_squares;
     bool idle_tabulated;          /* idle too (else evaluated directly at every call) */
     const mot_param_desc *params; /* derived parameters to report, and to take directly */
     size_t n_params;

@@ -6,6 +6,7 @@
  * a table sampled from the physical model reproduces it; the tabulation error.
  */
 #include "check.h"
+#include "inv.h"
 #include "mot.h"
 
 #include <stdlib.h>
@@ -425,14 +426,27 @@ static void tabulated_nodes_equal_the_direct_solution(void)
     mot_model_free(m);
 }
 
+/* An IGBT inverter's loss at a motor point (the table's current, modulation index and power
+ * factor, or the direct solution's). */
+static double igbt_loss_w(const mot_point *p, double dc_v)
+{
+    static const inv_params igbt = {INV_IGBT, 0.8,   0.001, 0.9,   0.0008, 0.040,
+                                    0.008,    400.0, 450.0, 10000, 30.0,   0.0};
+    const inv_point pt = {p->current_peak_a, fmin(p->modulation_index, 1.2),
+                          fmax(-1.0, fmin(1.0, p->power_factor)), dc_v, 0.0};
+    double l = 0.0;
+    CHECK(inv_loss_eval(&igbt, &pt, &l, NULL) == EV_OK);
+    return l;
+}
+
 static void tabulation_error_stays_within_its_documented_bound(void)
 {
     for (int tech = MOT_PMSM; tech <= MOT_IM; tech++) {
         const mot_spec s = physical((mot_tech)tech);
         mot_model *m = mot_model_create(&s, NULL);
         enum { N = 4000 };
-        static double rel[N];
-        double worst_abs = 0.0;
+        static double rel[N], rel_inv[N];
+        double worst_abs = 0.0, worst_inv = 0.0;
         int n = 0;
         for (int k = 0; k < N; k++) {
             const double w = s.ratings.max_speed_rad_s * fmod(k * 0.6180339887, 1.0) * 0.999;
@@ -441,12 +455,20 @@ static void tabulation_error_stays_within_its_documented_bound(void)
             mot_eval(m, w, t, &a, NULL);
             mot_model_physical_direct(m, w, t, &b);
             worst_abs = fmax(worst_abs, fabs(a.loss_w - b.loss_w));
-            rel[n++] = fabs(a.loss_w - b.loss_w) / fmax(b.loss_w, 1e-9);
+            rel[n] = fabs(a.loss_w - b.loss_w) / fmax(b.loss_w, 1e-9);
+            /* the inverter's loss through the table's current, modulation and power factor */
+            const double ia = igbt_loss_w(&a, s.dc_voltage_v), ib = igbt_loss_w(&b, s.dc_voltage_v);
+            worst_inv = fmax(worst_inv, fabs(ia - ib));
+            rel_inv[n++] = fabs(ia - ib) / fmax(ib, 1e-9);
         }
         qsort(rel, (size_t)n, sizeof rel[0], cmp_double);
+        qsort(rel_inv, (size_t)n, sizeof rel_inv[0], cmp_double);
         printf("  technology %d tabulated: loss error median %.2e, 99th percentile %.2e, max "
                "%.2e relative; max %.1f W absolute\n",
                tech, rel[n / 2], rel[n * 99 / 100], rel[n - 1], worst_abs);
+        printf("  technology %d tabulated: IGBT inverter loss through its current, modulation and "
+               "power factor: median %.2e, 99th percentile %.2e, max %.2e relative; max %.1f W\n",
+               tech, rel_inv[n / 2], rel_inv[n * 99 / 100], rel_inv[n - 1], worst_inv);
         /* measured: p99 4.5e-3 (PMSM), 2.6e-3 (IM, its table's zero column on the V's point at
          * zero electromagnetic torque; 2.3e-2 with the column at zero shaft torque); at most
          * 19 W (PMSM), 10 W (IM) */
@@ -454,6 +476,12 @@ static void tabulation_error_stays_within_its_documented_bound(void)
         CHECK(rel[n / 2] < 1e-3);
         CHECK(rel[n * 99 / 100] < 0.005); /* the speed issue's 0.5 % */
         CHECK(worst_abs < (pmsm ? 0.0004 : 0.0002) * s.ratings.peak_power_w); /* 32 W, 16 W */
+        /* the inverter's loss through the table's current, modulation index and power factor:
+         * measured p99 5.8e-3, at most 14 W (PMSM), 1.3e-3 and 2.2 W (IM; p99 0.35 and 67 W when
+         * its table interpolated the current and modulation index themselves: they grow as the
+         * square root of the torque from its zero column) */
+        CHECK(rel_inv[n * 99 / 100] < 0.01);
+        CHECK(worst_inv < 0.0003 * s.ratings.peak_power_w); /* 24 W */
         mot_model_free(m);
     }
 }
