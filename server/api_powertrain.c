@@ -141,7 +141,7 @@ static int get_input(const cJSON *p, const char **drive, int *motors, double *po
     return 0;
 }
 
-int api_powertrain_expand(cJSON *work, const cJSON *user, api_error *err)
+int api_powertrain_expand(cJSON *work, bool user_axles, api_error *err)
 {
     const cJSON *p = cJSON_GetObjectItemCaseSensitive(work, "powertrain");
     if (!p)
@@ -149,8 +149,7 @@ int api_powertrain_expand(cJSON *work, const cJSON *user, api_error *err)
     if (!cJSON_IsObject(p))
         return api_fail(err, API_E_WRONG_TYPE, "/powertrain",
                         "/powertrain: expected {\"drive\", \"motors\", \"rated_power_kw\"}");
-    if (cJSON_GetObjectItemCaseSensitive(user, "front") ||
-        cJSON_GetObjectItemCaseSensitive(user, "rear"))
+    if (user_axles)
         return api_fail(err, API_E_CONFLICT, "/powertrain",
                         "/powertrain and /front or /rear both describe the drivetrains: give one");
     const char *drive = "";

@@ -10,10 +10,11 @@
 #include "api_error.h"
 
 #include <cjson/cJSON.h>
+#include <stdbool.h>
 
 /* If work (the spec with presets resolved) has "powertrain", replace it by "front" and "rear"
- * and fill the vehicle's missing geometry. user is the document as the user wrote it: front or
- * rear there as well is a conflict. 0, or -1 with err naming the field. */
-int api_powertrain_expand(cJSON *work, const cJSON *user, api_error *err);
+ * and fill the vehicle's missing geometry. user_axles: the document as the user wrote it gives
+ * front or rear, a conflict with powertrain. 0, or -1 with err naming the field. */
+int api_powertrain_expand(cJSON *work, bool user_axles, api_error *err);
 
 #endif

@@ -272,25 +272,26 @@ static void blame_written_field(const cJSON *doc, api_error *err)
     snprintf(err->path, sizeof err->path, "%s", other);
 }
 
-int api_spec_decode(const cJSON *doc, api_spec *out, api_error *err)
+/* The spec as written gives /front or /rear (a conflict with /powertrain). */
+static bool gives_axles(const cJSON *doc)
 {
-    memset(out, 0, sizeof *out);
-    if (!cJSON_IsObject(doc))
-        return api_fail(err, API_E_WRONG_TYPE, "", "the spec must be a JSON object");
-    if (reject_duplicates(doc, "", err))
-        return -1;
-    cJSON *work = cJSON_Duplicate(doc, 1);
-    if (!work)
-        return api_fail(err, API_E_OUT_OF_MEMORY, "", "out of memory");
+    return cJSON_GetObjectItemCaseSensitive(doc, "front") ||
+           cJSON_GetObjectItemCaseSensitive(doc, "rear");
+}
+
+/* Presets and the powertrain shorthand expanded in work (changed in place: the document as
+ * written, or a copy of it), then decoded into out; 0, or -1 with err set (not yet blamed on
+ * the written field) and out freed. */
+static int decode_in_place(cJSON *work, api_spec *out, api_error *err)
+{
+    const bool user_axles = gives_axles(work);
     cJSON *norm = NULL;
     int rc = api_preset_expand(work, "spec", "", err);
     if (rc == 0)
-        rc = api_powertrain_expand(work, doc, err);
+        rc = api_powertrain_expand(work, user_axles, err);
     if (rc == 0)
         rc = api_decode_object(work, &api_spec_desc, out, "", &norm, err);
-    cJSON_Delete(work);
     if (rc) {
-        blame_written_field(doc, err);
         api_spec_free(out);
         memset(out, 0, sizeof *out);
         return -1;
@@ -299,14 +300,48 @@ int api_spec_decode(const cJSON *doc, api_spec *out, api_error *err)
     return 0;
 }
 
+/* What a document must be before it is expanded. */
+static int check_document(const cJSON *doc, api_error *err)
+{
+    if (!cJSON_IsObject(doc))
+        return api_fail(err, API_E_WRONG_TYPE, "", "the spec must be a JSON object");
+    return reject_duplicates(doc, "", err);
+}
+
+int api_spec_decode(const cJSON *doc, api_spec *out, api_error *err)
+{
+    memset(out, 0, sizeof *out);
+    if (check_document(doc, err))
+        return -1;
+    cJSON *work = cJSON_Duplicate(doc, 1);
+    if (!work)
+        return api_fail(err, API_E_OUT_OF_MEMORY, "", "out of memory");
+    const int rc = decode_in_place(work, out, err);
+    cJSON_Delete(work);
+    if (rc)
+        blame_written_field(doc, err);
+    return rc;
+}
+
 int api_spec_parse(const char *text, size_t len, api_spec *out, api_error *err)
 {
     memset(out, 0, sizeof *out);
     cJSON *doc = api_json_parse(text, len, err);
     if (!doc)
         return -1;
-    const int rc = api_spec_decode(doc, out, err);
+    /* the parsed document is the parser's own: expanded in place, without a copy; an error is
+     * blamed on the field as written in the text parsed again */
+    int rc = check_document(doc, err);
+    if (rc == 0)
+        rc = decode_in_place(doc, out, err);
     cJSON_Delete(doc);
+    if (rc && err && err->partner[0]) {
+        api_error parse_err;
+        cJSON *written = api_json_parse(text, len, &parse_err);
+        if (written)
+            blame_written_field(written, err);
+        cJSON_Delete(written);
+    }
     return rc;
 }
 
