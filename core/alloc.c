@@ -647,7 +647,7 @@ alloc_map *alloc_map_create(const alloc_vehicle *v, size_t n_speed, size_t n_tor
          * evaluations per axle and direction instead of about 40 per node) */
         for (int b = 0; b < 2 && v->front.dt && v->rear.dt; b++) { /* one axle: r is fixed */
             wheel_table_build(&v->front, s, b, v->dc_voltage_v, &rows[b].front);
-            if (v->rear.dt == v->front.dt && v->rear.shared == v->front.shared)
+            if (same_drivetrains(v))
                 rows[b].rear = rows[b].front;
             else
                 wheel_table_build(&v->rear, s, b, v->dc_voltage_v, &rows[b].rear);

@@ -54,6 +54,12 @@ static double pmsm_voltage_excess(const void *ctx, double i_d)
     return pmsm_voltage_sq(ctx, i_d) - c->ph->v_max_v * c->ph->v_max_v;
 }
 
+/* Saliency enough for MTPA's closed form and for field weakening without it (L_q > L_d). */
+static bool salient(const mot_physical *ph)
+{
+    return ph->l_q_h - ph->l_d_h > 1e-6 * ph->l_q_h;
+}
+
 /* MTPA in closed form for a salient machine (L_q > L_d): on the MTPA curve
  * i_d = psi / (2 L') - sqrt(psi^2 / (4 L'^2) + i_q^2) with L' = L_q - L_d (the stationarity of
  * |i|^2 under T = k (psi - L' i_d) i_q), so that T = k i_q (psi + s) / 2 with
@@ -68,7 +74,7 @@ static double pmsm_mtpa_id(const pmsm_ctx *c, double i_lim, double tol, double *
     const mot_physical *ph = c->ph;
     const double k = 1.5 * ph->pole_pairs, psi = ph->psi_m_wb, lp = ph->l_q_h - ph->l_d_h;
     const double t = fabs(c->t_em);
-    if (!(lp > 1e-6 * ph->l_q_h))
+    if (!salient(ph))
         return ev_golden_min(pmsm_current_sq, c, -i_lim, 0.0, tol);
     if (t == 0.0)
         return 0.0;
@@ -184,7 +190,7 @@ static double pmsm_id(const pmsm_ctx *c, bool *feasible, pmsm_guess *g)
      * MTPA's own solution; a salient machine's (the MTPA of a machine without saliency is a
      * search) */
     const mot_physical *ph = c->ph;
-    if (g->i_d_fw < 0.0 && c->t_em != 0.0 && ph->l_q_h - ph->l_d_h > 1e-6 * ph->l_q_h) {
+    if (g->i_d_fw < 0.0 && c->t_em != 0.0 && salient(ph)) {
         double x;
         if (fw_newton(c, g->i_d_fw, (double)NAN, tol, &x))
             return g->i_d_fw = x;

@@ -40,7 +40,7 @@ typedef struct mot_tech_ops {
     void (*derive)(mot_model *m, double design_v);
     /* Direct solution of an active operating point (no table). hint (may be NULL): MOT_HINT_N
      * numbers of the technology's, the solution of the nearby points solved before it (the
-     * last one or two along a grid line) to start from (all zero: none), updated with this
+     * last few along a grid line) to start from (all zero: none), updated with this
      * point's; the answer is the same minimiser to the solvers' tolerances either way. */
     void (*solve)(const mot_model *m, double w, double torque_nm, double *hint, mot_point *out);
     /* Idle at speed: no torque demanded. */

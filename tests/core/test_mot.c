@@ -398,8 +398,9 @@ static int cmp_double(const void *a, const void *b)
 }
 
 /* The table at its own nodes is the direct solution: the grid's solver starts each node from
- * its neighbours' (their line's iron loss, one pass where that pass moves it by <= 1e-3), the
- * direct solution from nothing (three passes). Measured: at most 2.2e-5 relative. */
+ * its neighbours' (the parabola through their iron losses, one pass where that pass moves it by
+ * <= 1e-3), the direct solution from nothing (three passes). Measured: at most 1.5e-5
+ * relative. */
 static void tabulated_nodes_equal_the_direct_solution(void)
 {
     const mot_spec s = physical(MOT_PMSM);
