@@ -26,6 +26,35 @@ if(CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT EVTORQUE_SANITIZE)
   endif()
 endif()
 
+# Profile-guided optimisation of Release builds (docs/performance.md): before the programs are
+# compiled, an instrumented evtorque is built in pgo-train/ below the build directory
+# (EVTORQUE_PGO=generate) and runs tools/pgo_train.sh, a mix of what users run; the counts it
+# writes to pgo-profile/ tell the compiler which branches and calls are hot. They are named by
+# the object files' paths below each build directory, so the two builds match. Code the training
+# does not reach is optimised as without a profile, and a source changed since the training
+# trains again first. The floating-point code is the same either way: the same bytes out, about
+# 10 % fewer instructions. EVTORQUE_PGO=OFF: a plain Release build.
+set(EVTORQUE_PGO "ON" CACHE STRING "profile-guided optimisation of Release builds: ON or OFF")
+if(NOT EVTORQUE_PGO STREQUAL "generate") # the training build is told where they go
+  set(EVTORQUE_PGO_DIR "${CMAKE_BINARY_DIR}/pgo-profile")
+endif()
+set(ev_pgo_use OFF)
+if(EVTORQUE_PGO AND NOT EVTORQUE_SANITIZE AND CMAKE_C_COMPILER_ID STREQUAL "GNU")
+  include(CheckCCompilerFlag)
+  check_c_compiler_flag(-fprofile-prefix-path=${CMAKE_BINARY_DIR} ev_pgo_prefix_ok)
+  if(NOT ev_pgo_prefix_ok)
+    message(STATUS "profile-guided optimisation off: it needs GCC 12 or later")
+  elseif(EVTORQUE_PGO STREQUAL "generate")
+    add_compile_options(-fprofile-generate=${EVTORQUE_PGO_DIR} -fprofile-update=prefer-atomic
+      -fprofile-prefix-path=${CMAKE_BINARY_DIR})
+    add_link_options(-fprofile-generate=${EVTORQUE_PGO_DIR})
+  elseif(CMAKE_BUILD_TYPE STREQUAL "Release")
+    set(ev_pgo_use ON)
+    add_compile_options(-fprofile-use=${EVTORQUE_PGO_DIR} -fprofile-partial-training
+      -fprofile-prefix-path=${CMAKE_BINARY_DIR} -Wno-missing-profile -Wno-coverage-mismatch)
+  endif()
+endif()
+
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 pkg_check_modules(NETTLE REQUIRED IMPORTED_TARGET nettle)
@@ -141,6 +170,40 @@ if(mimalloc_FOUND)
   endforeach()
 else()
   message(STATUS "malloc: the C library's (libmimalloc-dev not found or a sanitizer build)")
+endif()
+
+# The training run before anything is compiled with its counts (EVTORQUE_PGO above).
+if(ev_pgo_use)
+  file(GLOB ev_pgo_inputs CONFIGURE_DEPENDS core/*.[ch] server/*.[ch] server/*.cc server/*.in
+    cycles/*.csv schema/*.json tools/gen_*.c)
+  set(ev_pgo_stamp ${EVTORQUE_PGO_DIR}/.trained)
+  set(ev_pgo_build ${CMAKE_BINARY_DIR}/pgo-train)
+  include(ProcessorCount)
+  ProcessorCount(ev_pgo_jobs) # the nested build sees no jobserver
+  if(ev_pgo_jobs EQUAL 0)
+    set(ev_pgo_jobs 2)
+  endif()
+  add_custom_command(
+    OUTPUT ${ev_pgo_stamp}
+    COMMAND ${CMAKE_COMMAND} -S ${CMAKE_CURRENT_SOURCE_DIR} -B ${ev_pgo_build} -G ${CMAKE_GENERATOR}
+            -DCMAKE_BUILD_TYPE=Release -DCMAKE_C_COMPILER=${CMAKE_C_COMPILER}
+            -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER} -DEVTORQUE_WERROR=${EVTORQUE_WERROR}
+            -DEVTORQUE_PGO=generate -DEVTORQUE_PGO_DIR=${EVTORQUE_PGO_DIR}
+    COMMAND ${CMAKE_COMMAND} -E env --unset=MAKEFLAGS --unset=MFLAGS
+            ${CMAKE_COMMAND} --build ${ev_pgo_build} --target evtorque -j ${ev_pgo_jobs}
+    COMMAND sh tools/pgo_train.sh ${ev_pgo_build}/evtorque ${EVTORQUE_PGO_DIR}
+    DEPENDS ${ev_pgo_inputs} ${CMAKE_CURRENT_SOURCE_DIR}/tools/pgo_train.sh
+            ${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+    COMMENT "Profile-guided optimisation: the instrumented build's training run" VERBATIM)
+  add_custom_target(pgo_profile DEPENDS ${ev_pgo_stamp})
+  # another training mix: every object again (a changed source alone is compiled again anyway)
+  file(GLOB ev_pgo_objects_of CONFIGURE_DEPENDS core/*.c server/*.c server/*.cc)
+  set_property(SOURCE ${ev_pgo_objects_of} APPEND PROPERTY OBJECT_DEPENDS
+    ${CMAKE_CURRENT_SOURCE_DIR}/tools/pgo_train.sh)
+  add_dependencies(evcore pgo_profile)
+  add_dependencies(evapi pgo_profile)
+  add_dependencies(evsrv pgo_profile)
 endif()
 
 # Tests: one executable per core module, the JSON layer, and the CLI contract.

@@ -6,6 +6,8 @@ BUILD      ?= build
 SAN_BUILD  ?= build-san
 JOBS       ?= $(shell nproc 2>/dev/null || echo 2)
 CMAKE_ARGS ?=
+# The Release build is profile-guided (CMakeLists.txt, docs/performance.md); PGO=0: plain.
+PGO        ?= 1
 
 .PHONY: all deps deps-build deps-dashboard deps-test build test test-plain test-sanitize test-tsan test-valgrind bench run schema clean dashboard fuzz soak format format-check
 
@@ -33,7 +35,8 @@ deps-test:
 	@sh tools/deps.sh test
 
 build: deps-build
-	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DEVTORQUE_WERROR=ON $(CMAKE_ARGS)
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DEVTORQUE_WERROR=ON \
+	    -DEVTORQUE_PGO=$(if $(filter 0,$(PGO)),OFF,ON) $(CMAKE_ARGS)
 	cmake --build $(BUILD) -j$(JOBS)
 
 test: test-plain test-sanitize

@@ -1,0 +1,71 @@
+#!/bin/sh
+# pgo_train.sh EVTORQUE PROFILE_DIR - the training run of a profile-guided build (make build,
+# docs/performance.md): an instrumented evtorque runs a mix of what users run, and its counts go
+# to PROFILE_DIR, where the optimised build reads them. Every spec differs (mass, motor, cycle,
+# strategies), single- and two-drivetrain cars, the three motor technologies, both models, the
+# map strategies and OPT; no figure of any benchmark is read here, and the mix changes no
+# result: the compiler only learns which branches and calls are hot.
+# Runs again only when the instrumented program is newer than the last run's stamp.
+set -eu
+evt=$1
+prof=$2
+stamp="$prof/.trained"
+if [ -f "$stamp" ] && [ "$stamp" -nt "$evt" ]; then
+    exit 0
+fi
+rm -rf "$prof"
+mkdir -p "$prof"
+dir=$(mktemp -d)
+trap 'rm -rf "$dir"' EXIT
+
+# single-drivetrain cars: a different mass each, four cycles, rear- or front-driven
+i=0
+while [ $i -lt 160 ]; do
+    case $((i % 4)) in
+    0) c=udds ;;
+    1) c=wltc_class3b ;;
+    2) c=hwfet ;;
+    *) c=us06 ;;
+    esac
+    if [ $((i % 2)) -eq 0 ]; then
+        axles="\"front\": {\"layout\": \"axle\", \"drivetrain\": {\"preset\": \"pmsm-80kw\", \"motor\": {\"peak_power_w\": 150000, \"peak_torque_nm\": 300}}}, \"rear\": {\"layout\": \"none\"}"
+    else
+        axles="\"front\": {\"layout\": \"none\"}, \"rear\": {\"layout\": \"axle\", \"drivetrain\": {\"preset\": \"pmsm-80kw\"}}"
+    fi
+    echo "{\"preset\": \"quad-suv\", \"cycle\": \"$c\", \"strategies\": [\"ED\"], $axles, \"vehicle\": {\"mass_kg\": $((1500 + 3 * i))}}" >> "$dir/train.jsonl"
+    i=$((i + 1))
+done
+# two-drivetrain cars, the map strategies, a different payload each
+i=0
+while [ $i -lt 40 ]; do
+    case $((i % 3)) in
+    0) p=quad-suv ;;
+    1) p=model3-awd ;;
+    *) p=ioniq5-awd ;;
+    esac
+    echo "{\"preset\": \"$p\", \"strategies\": [\"ED\", \"SA\", \"CA\", \"ICA\"], \"vehicle\": {\"payload_kg\": $i}}" >> "$dir/train.jsonl"
+    i=$((i + 1))
+done
+# a new motor (and map) each, on one axle and on two; OPT, the forward model, the other motor
+# technologies
+i=0
+while [ $i -lt 12 ]; do
+    echo "{\"preset\": \"quad-suv\", \"cycle\": \"hwfet\", \"strategies\": [\"ICA\"], \"rear\": {\"layout\": \"none\"}, \"front\": {\"layout\": \"axle\", \"drivetrain\": {\"preset\": \"pmsm-80kw\", \"motor\": {\"peak_power_w\": $((90000 + 7000 * i)), \"peak_torque_nm\": $((250 + 5 * i))}}}}" >> "$dir/train.jsonl"
+    i=$((i + 1))
+done
+i=0
+while [ $i -lt 6 ]; do
+    echo "{\"preset\": \"quad-suv\", \"cycle\": \"udds\", \"strategies\": [\"ICA\"], \"front\": {\"drivetrain\": {\"preset\": \"pmsm-80kw\", \"motor\": {\"peak_power_w\": $((60000 + 5000 * i))}}}}" >> "$dir/train.jsonl"
+    echo "{\"preset\": \"quad-suv\", \"cycle\": \"us06\", \"strategies\": [\"OPT\"], \"vehicle\": {\"payload_kg\": $((10 * i))}}" >> "$dir/train.jsonl"
+    echo "{\"preset\": \"quad-suv\", \"cycle\": \"udds\", \"strategies\": [\"ED\", \"CA\"], \"options\": {\"model\": \"forward\"}, \"vehicle\": {\"payload_kg\": $((10 * i))}}" >> "$dir/train.jsonl"
+    i=$((i + 1))
+done
+for t in im-80kw srm-80kw; do
+    echo "{\"preset\": \"quad-suv\", \"cycle\": \"udds\", \"strategies\": [\"ED\", \"SA\"], \"front\": {\"drivetrain\": {\"preset\": \"$t\"}}}" >> "$dir/train.jsonl"
+done
+"$evt" batch "$dir/train.jsonl" --jobs 1 --out "$dir/train.out" > /dev/null 2>&1 || {
+    echo "pgo_train: the training batch failed" >&2
+    exit 1
+}
+"$evt" perf examples/custom-rwd.json > /dev/null
+touch "$stamp"
