@@ -46,6 +46,8 @@ static double wheel_env(const alloc_axle *a, double v, bool braking)
 typedef struct side_env {
     double front, rear;
     const dt_row *front_row, *rear_row; /* set where the axle has a drivetrain: own or lent */
+    alloc_rows *lent;                   /* the rows lent, where the results' motor halves are
+                                           kept (alloc_rows); NULL: none lent */
     alloc_rows own;                     /* the rows when none are lent */
 } side_env;
 
@@ -60,6 +62,8 @@ static double row_env(const alloc_axle *a, const dt_row *row, bool braking)
 void alloc_rows_at(const alloc_vehicle *v, double speed_m_s, alloc_rows *out)
 {
     out->speed_m_s = speed_m_s;
+    out->keep = false;
+    out->n_kept = 0;
     if (v->front.dt)
         dt_row_at(v->front.dt, speed_m_s, &out->front);
     if (v->rear.dt == v->front.dt && v->front.dt) /* one model on both axles: one row */
@@ -70,12 +74,15 @@ void alloc_rows_at(const alloc_vehicle *v, double speed_m_s, alloc_rows *out)
 
 /* The envelopes at one speed from rows lent where they are at that speed, else from rows worked
  * out into out itself. */
-static void side_envelopes_from(const alloc_vehicle *v, const alloc_rows *rows, double speed,
+static void side_envelopes_from(const alloc_vehicle *v, alloc_rows *rows, double speed,
                                 bool braking, side_env *out)
 {
     if (!rows || rows->speed_m_s != speed) {
         alloc_rows_at(v, speed, &out->own);
         rows = &out->own;
+        out->lent = NULL;
+    } else {
+        out->lent = rows;
     }
     out->front_row = &rows->front;
     out->rear_row = &rows->rear;
@@ -92,10 +99,36 @@ typedef struct wheel_eval {
     double loss_w, power_w, motor_w, inverter_w, gearbox_w;
 } wheel_eval;
 
+/* The motor half of the drivetrain of row at wheel torque t in mode m (*half): kept in rows
+ * where an earlier evaluation there worked it out, else worked out, and kept there while there
+ * is room (else in scratch). */
+static ev_status motor_half(alloc_rows *rows, const dt_row *row, double t, dt_mode m,
+                            dt_point *scratch, const dt_point **half, ev_err *err)
+{
+    for (int i = 0; i < rows->n_kept; i++)
+        if (rows->kept[i].row == row && rows->kept[i].torque_nm == t) {
+            *half = &rows->kept[i].motor; /* t exactly 0 is idle, else active: one mode */
+            return EV_OK;
+        }
+    if (rows->n_kept == ALLOC_ROWS_KEPT) {
+        *half = scratch;
+        return dt_eval_row_motor(row, t, m, scratch, err);
+    }
+    alloc_kept *k = &rows->kept[rows->n_kept];
+    const ev_status st = dt_eval_row_motor(row, t, m, &k->motor, err);
+    if (st == EV_OK) {
+        k->row = row;
+        k->torque_nm = t;
+        rows->n_kept++;
+        *half = &k->motor;
+    }
+    return st;
+}
+
 /* A wheel's share of its drivetrain (at the speed of its row) at wheel torque tau (idle when
  * tau is exactly zero). */
-static ev_status wheel_loss(const alloc_axle *a, const dt_row *row, double tau, double dc_v,
-                            wheel_eval *out, ev_err *err)
+static inline ev_status wheel_loss(const alloc_axle *a, const dt_row *row, double tau, double dc_v,
+                                   wheel_eval *out, ev_err *err)
 {
     if (!a->dt) {
         *out = (wheel_eval){0};
@@ -111,6 +144,29 @@ static ev_status wheel_loss(const alloc_axle *a, const dt_row *row, double tau, 
     return EV_OK;
 }
 
+/* wheel_loss with the motor half kept in rows (alloc_rows.keep): the same result. */
+static ev_status wheel_loss_kept(const alloc_axle *a, const dt_row *row, alloc_rows *rows,
+                                 double tau, double dc_v, wheel_eval *out, ev_err *err)
+{
+    if (!a->dt) {
+        *out = (wheel_eval){0};
+        return EV_OK;
+    }
+    const double k = a->shared ? 2.0 : 1.0, per = a->shared ? 0.5 : 1.0;
+    const dt_mode mode = tau == 0.0 ? DT_IDLE : DT_ACTIVE;
+    dt_point scratch;
+    const dt_point *h;
+    dt_dc dc;
+    ev_status st = motor_half(rows, row, k * tau, mode, &scratch, &h, err);
+    if (st == EV_OK)
+        st = dt_eval_row_dc(row, k * tau, mode, dc_v, h, &dc, err);
+    if (st != EV_OK)
+        return st;
+    *out = (wheel_eval){dc.loss_w * per, dc.power_elec_w * per, h->motor_w * per,
+                        dc.inverter_w * per, h->gearbox_w * per};
+    return EV_OK;
+}
+
 /* Both axles have one drivetrain model, alike shared or not: at one speed (both rows are worked
  * out at the same speed) the same wheel torque gives the same point on either. */
 static bool same_drivetrains(const alloc_vehicle *v)
@@ -118,8 +174,8 @@ static bool same_drivetrains(const alloc_vehicle *v)
     return v->front.dt && v->rear.dt == v->front.dt && v->rear.shared == v->front.shared;
 }
 
-static ev_status side_eval(const alloc_vehicle *v, const side_env *env, double tau, double r,
-                           wheel_eval *f, wheel_eval *b, ev_err *err)
+static inline ev_status side_eval(const alloc_vehicle *v, const side_env *env, double tau, double r,
+                                  wheel_eval *f, wheel_eval *b, ev_err *err)
 {
     const double tf = tau == 0.0 ? 0.0 : r * tau, tr = tau == 0.0 ? 0.0 : (1.0 - r) * tau;
     ev_status st = wheel_loss(&v->front, env->front_row, tf, v->dc_voltage_v, f, err);
@@ -127,6 +183,21 @@ static ev_status side_eval(const alloc_vehicle *v, const side_env *env, double t
         *b = *f;
     else if (st == EV_OK)
         st = wheel_loss(&v->rear, env->rear_row, tr, v->dc_voltage_v, b, err);
+    return st;
+}
+
+/* side_eval with the motor halves kept in the rows lent (alloc_rows.keep): the same result. Only
+ * a result's evaluations keep them; the minimisers' trials would only crowd them. */
+static ev_status side_eval_kept(const alloc_vehicle *v, const side_env *env, double tau, double r,
+                                wheel_eval *f, wheel_eval *b, ev_err *err)
+{
+    const double tf = tau == 0.0 ? 0.0 : r * tau, tr = tau == 0.0 ? 0.0 : (1.0 - r) * tau;
+    alloc_rows *kept = env->lent;
+    ev_status st = wheel_loss_kept(&v->front, env->front_row, kept, tf, v->dc_voltage_v, f, err);
+    if (st == EV_OK && tr == tf && same_drivetrains(v))
+        *b = *f;
+    else if (st == EV_OK)
+        st = wheel_loss_kept(&v->rear, env->rear_row, kept, tr, v->dc_voltage_v, b, err);
     return st;
 }
 
@@ -887,7 +958,8 @@ static ev_status fill_result(const alloc_vehicle *v, const side_env *env, double
                              alloc_result *out, ev_err *err)
 {
     wheel_eval f, b;
-    const ev_status st = side_eval(v, env, tau, r, &f, &b, err);
+    const ev_status st = env->lent && env->lent->keep ? side_eval_kept(v, env, tau, r, &f, &b, err)
+                                                      : side_eval(v, env, tau, r, &f, &b, err);
     if (st != EV_OK)
         return st;
     out->r = r;
@@ -982,7 +1054,7 @@ ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strateg
 }
 
 ev_status alloc_side_rows(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
-                          const alloc_request *req, const alloc_rows *rows, alloc_result *out,
+                          const alloc_request *req, alloc_rows *rows, alloc_result *out,
                           ev_err *err)
 {
     const double speed = req->speed_m_s, demand = req->side_torque_nm;

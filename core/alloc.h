@@ -237,17 +237,31 @@ ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strateg
 /* Both axles' drivetrain rows at one speed (dt_row_at), what every allocation at that speed
  * reads first: worked out once by alloc_rows_at for several allocations at one speed (the
  * strategies of one simulation step). They depend on the vehicle's drivetrains only, not on
- * its DC link. */
+ * its DC link. The allocations lent them keep there the motor halves (dt_eval_row_motor) of
+ * their results' evaluations, which hold at that speed whatever the DC link: an allocation that
+ * asks the same wheel torque of a drivetrain as an earlier one (CA splitting as ED or SA did,
+ * ICA where its map says a single axle) works out only the inverter at its own DC link. */
+#define ALLOC_ROWS_KEPT 6
+typedef struct alloc_kept {
+    const dt_row *row; /* the drivetrain: &front or &rear */
+    double torque_nm;  /* the drivetrain's wheel torque; exactly 0: idle */
+    dt_point motor;    /* dt_eval_row_motor's point */
+} alloc_kept;
+
 typedef struct alloc_rows {
     double speed_m_s;
     dt_row front, rear; /* set where the axle has a drivetrain */
+    bool keep;          /* keep the motor halves (alloc_rows_at: false; set it where several
+                           allocations at the speed may ask the same torques) */
+    int n_kept;
+    alloc_kept kept[ALLOC_ROWS_KEPT];
 } alloc_rows;
 
 void alloc_rows_at(const alloc_vehicle *v, double speed_m_s, alloc_rows *out);
 /* alloc_side with rows lent: used where rows->speed_m_s is req->speed_m_s, else (or NULL)
- * worked out here; the same result either way. */
+ * worked out here; the same result either way (bit for bit). */
 ev_status alloc_side_rows(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
-                          const alloc_request *req, const alloc_rows *rows, alloc_result *out,
+                          const alloc_request *req, alloc_rows *rows, alloc_result *out,
                           ev_err *err);
 
 #endif

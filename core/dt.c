@@ -141,7 +141,8 @@ static ev_status inverter_loss(const dt_model *d, const mot_point *mp, double ac
     return inv_loss_eval(&d->spec.inverter, &pt, loss_w, err);
 }
 
-static ev_status eval_idle(const dt_row *row, double dc_v, dt_point *out, ev_err *err)
+/* The motor half of an idle evaluation: the gearbox's spin and the idle motor. */
+static ev_status eval_idle_motor(const dt_row *row, dt_point *out, ev_err *err)
 {
     const dt_model *d = row->d;
     dt_point p = {.motor_speed_rad_s = row->motor_speed_rad_s};
@@ -150,15 +151,11 @@ static ev_status eval_idle(const dt_row *row, double dc_v, dt_point *out, ev_err
                       ? 0.0
                       : gbx_spin_loss_w(&d->spec.gearbox, row->wheel_speed_rad_s);
     if (dc == GBX_DECOUPLER_NONE) {
-        ev_status st = mot_eval_idle(d->motor, p.motor_speed_rad_s, &p.motor, err);
-        if (st == EV_OK)
-            st = inverter_loss(d, &p.motor, p.motor.copper_w, dc_v, &p.inverter_w, err);
+        const ev_status st = mot_eval_idle(d->motor, p.motor_speed_rad_s, &p.motor, err);
         if (st != EV_OK)
             return st;
         p.motor_w = p.motor.loss_w;
-    }
-    p.loss_w = p.motor_w + p.inverter_w + p.gearbox_w;
-    p.power_elec_w = p.loss_w;
+    } /* else the motor stands still: no motor loss, and its inverter is not active */
     *out = p;
     return EV_OK;
 }
@@ -198,8 +195,9 @@ void dt_row_at(const dt_model *d, double speed_m_s, dt_row *out)
     wheel_envelope(d, w_m, out->motor.t_max, &out->wheel_max_nm, &out->wheel_min_nm);
 }
 
-ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, double dc_voltage_v,
-                      dt_point *out, ev_err *err)
+/* The two halves' bodies, inlined in dt_eval_row and in their own functions. */
+static inline ev_status motor_part(const dt_row *row, double wheel_torque_nm, dt_mode mode,
+                                   dt_point *out, ev_err *err)
 {
     const dt_model *d = row->d;
     const double speed_m_s = row->speed_m_s;
@@ -207,7 +205,7 @@ ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, d
         return ev_err_set(err, EV_ERANGE, "speed_m_s", "speed %.2f m/s is outside [0, %.2f]",
                           speed_m_s, dt_speed_max_m_s(d));
     if (mode == DT_IDLE)
-        return eval_idle(row, dc_voltage_v, out, err);
+        return eval_idle_motor(row, out, err);
     const double tol = 1e-9 * (1.0 + fabs(wheel_torque_nm));
     const double t_max = row->wheel_max_nm, t_min = row->wheel_min_nm;
     if (wheel_torque_nm > t_max + tol || -wheel_torque_nm > t_min + tol)
@@ -222,21 +220,58 @@ ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, d
     gbx_input_torque(&d->spec.gearbox, wheel_torque_nm, row->wheel_speed_rad_s, &p->motor_torque_nm,
                      &p->gearbox_w);
     /* Rounding at the envelope edge: keep the motor torque inside the motor's envelope. */
-    const double w = row->motor.w, tm_max = row->motor.t_max;
+    const double tm_max = row->motor.t_max;
     const double tm_min = d->spec.motor.ratings.generating_scale * tm_max;
     if (p->motor_torque_nm > tm_max && tm_max > 0.0)
         p->motor_torque_nm = tm_max;
     if (p->motor_torque_nm < -tm_min)
         p->motor_torque_nm = -tm_min;
-    ev_status st = mot_eval_row(d->motor, &row->motor, p->motor_torque_nm, &p->motor, err);
+    const ev_status st = mot_eval_row(d->motor, &row->motor, p->motor_torque_nm, &p->motor, err);
     if (st != EV_OK)
         return st;
     p->motor_w = p->motor.loss_w;
-    st = inverter_loss(d, &p->motor, p->motor_torque_nm * w + p->motor_w, dc_voltage_v,
-                       &p->inverter_w, err);
+    return EV_OK;
+}
+
+static inline ev_status dc_part(const dt_row *row, double wheel_torque_nm, dt_mode mode,
+                                double dc_voltage_v, const dt_point *half, dt_dc *out, ev_err *err)
+{
+    /* the inverter's AC side: idle, the motor's copper loss alone (no torque) */
+    const double ac_w = mode == DT_IDLE ? half->motor.copper_w
+                                        : half->motor_torque_nm * row->motor.w + half->motor_w;
+    const ev_status st =
+        inverter_loss(row->d, &half->motor, ac_w, dc_voltage_v, &out->inverter_w, err);
     if (st != EV_OK)
         return st;
-    p->loss_w = p->motor_w + p->inverter_w + p->gearbox_w;
-    p->power_elec_w = wheel_torque_nm * row->wheel_speed_rad_s + p->loss_w;
+    out->loss_w = half->motor_w + out->inverter_w + half->gearbox_w;
+    out->power_elec_w =
+        mode == DT_IDLE ? out->loss_w : wheel_torque_nm * row->wheel_speed_rad_s + out->loss_w;
+    return EV_OK;
+}
+
+ev_status dt_eval_row_motor(const dt_row *row, double wheel_torque_nm, dt_mode mode, dt_point *out,
+                            ev_err *err)
+{
+    return motor_part(row, wheel_torque_nm, mode, out, err);
+}
+
+ev_status dt_eval_row_dc(const dt_row *row, double wheel_torque_nm, dt_mode mode,
+                         double dc_voltage_v, const dt_point *half, dt_dc *out, ev_err *err)
+{
+    return dc_part(row, wheel_torque_nm, mode, dc_voltage_v, half, out, err);
+}
+
+ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, double dc_voltage_v,
+                      dt_point *out, ev_err *err)
+{
+    ev_status st = motor_part(row, wheel_torque_nm, mode, out, err);
+    dt_dc dc;
+    if (st == EV_OK)
+        st = dc_part(row, wheel_torque_nm, mode, dc_voltage_v, out, &dc, err);
+    if (st != EV_OK)
+        return st;
+    out->inverter_w = dc.inverter_w;
+    out->loss_w = dc.loss_w;
+    out->power_elec_w = dc.power_elec_w;
     return EV_OK;
 }

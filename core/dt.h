@@ -76,5 +76,17 @@ typedef struct dt_row {
 void dt_row_at(const dt_model *d, double speed_m_s, dt_row *out);
 ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, double dc_voltage_v,
                       dt_point *out, ev_err *err);
+/* dt_eval_row in two halves, the same point: first what the DC link does not reach (the
+ * gearbox and the motor: every field but inverter_w, loss_w and power_elec_w), then, from that
+ * half, the inverter at dc_voltage_v and the sums. Several evaluations at one wheel torque and
+ * different DC links (strategies stepped together) can so share the first half. */
+typedef struct dt_dc {
+    double inverter_w, loss_w, power_elec_w;
+} dt_dc;
+
+ev_status dt_eval_row_motor(const dt_row *row, double wheel_torque_nm, dt_mode mode, dt_point *out,
+                            ev_err *err);
+ev_status dt_eval_row_dc(const dt_row *row, double wheel_torque_nm, dt_mode mode,
+                         double dc_voltage_v, const dt_point *half, dt_dc *out, ev_err *err);
 
 #endif

@@ -87,7 +87,7 @@ typedef struct traction_ctx {
     sim_ctx *c;
     double v, p_dis, best_nm;
     wheel_caps wc;
-    const alloc_rows *rows;
+    alloc_rows *rows;
     alloc_result best;
 } traction_ctx;
 
@@ -109,7 +109,7 @@ static double traction_excess(const void *ctx, double tau)
 /* Allocate a side torque at speed v (the rows' speed) and hold traction within the battery's
  * discharge power. */
 static ev_status allocate(sim_ctx *c, double v, double tau, double decel, const wheel_caps *wc,
-                          const alloc_rows *rows, double p_dis, double p_chg, alloc_result *r,
+                          alloc_rows *rows, double p_dis, double p_chg, alloc_result *r,
                           ev_err *err)
 {
     const double aux = c->cfg->aux_power_w;
@@ -171,8 +171,8 @@ static void axle_account(sim_ctx *c, const alloc_result *r, double mult, double 
 
 /* still: standing still (step_demand.still). */
 static ev_status allocate_sides(sim_ctx *c, bool still, double v, double tau_total, double yaw,
-                                double decel, const wheel_caps *wc, const alloc_rows *rows,
-                                double p_dis, double p_chg, sides *sd, ev_err *err)
+                                double decel, const wheel_caps *wc, alloc_rows *rows, double p_dis,
+                                double p_chg, sides *sd, ev_err *err)
 {
     if (still && c->still_known) {
         *sd = c->still;
@@ -281,15 +281,36 @@ static void demand_at(const sim_ctx *c, double v0, double v1, double dt, double 
         d->wc.rear = ev_fmin(d->wc.rear, 0.5 * cr * r_w);
     }
     d->still = v == 0.0 && d->tau == 0.0 && yaw == 0.0;
-    if (d->still)
-        d->rows.speed_m_s = NAN; /* standing still: what allocates works them out if it must */
-    else
+    if (d->still) { /* standing still: what allocates works them out if it must */
+        d->rows.speed_m_s = NAN;
+        d->rows.keep = false;
+        d->rows.n_kept = 0;
+    } else
         alloc_rows_at(&c->av, v > c->v_dt_max ? c->v_dt_max : v, &d->rows);
 }
 
-/* The step of demand d for one strategy: allocation, battery, ledger; what it did to *o (NULL:
+/* The vehicle's side of the ledger for the step of demand d: what no strategy changes (the road
+ * load, the kinetic and potential energy, the aux load, the distance), booked once per step
+ * for all the strategies stepped together (run_backward copies it to each). */
+static void vehicle_book(const sim_ctx *c, const step_demand *d, sim_result *res)
+{
+    const double v = d->v, dt = d->dt;
+    res->beyond_grip_s += fabs(d->force) > d->grip_n ? dt : 0.0;
+    /* rolling and aero are the road load as given (a coast-down's A + B V and C V^2); the part
+     * of it the drivetrain models already count is the separate driveline_drag term */
+    res->rolling_j += d->roll_measured_n * v * dt;
+    res->aero_j += d->aero_measured_n * v * dt;
+    res->kinetic_j += c->m_eff * d->a * v * dt;
+    res->driveline_drag_j += d->moved_n * v * dt;
+    res->potential_j += d->rl.grade_n * v * dt;
+    res->aux_j += c->cfg->aux_power_w * dt;
+    res->distance_m += v * dt;
+}
+
+/* The step of demand d for one strategy: allocation, battery, the strategy's ledger (the
+ * vehicle's is vehicle_book's); what it did to *o (NULL:
  * not wanted). */
-static ev_status step_apply(sim_ctx *c, const step_demand *d, step_out *o, ev_err *err)
+static ev_status step_apply(sim_ctx *c, step_demand *d, step_out *o, ev_err *err)
 {
     const sim_config *cfg = c->cfg;
     sim_result *res = c->res;
@@ -301,7 +322,6 @@ static ev_status step_apply(sim_ctx *c, const step_demand *d, step_out *o, ev_er
     const bool beyond_adhesion = d->beyond_adhesion;
     /* More longitudinal force than all four tyres can transmit: no powertrain can follow the
      * cycle here (a step from 0 to 500 km/h in 1 ms); reported, never silently absorbed. */
-    res->beyond_grip_s += fabs(force) > d->grip_n ? dt : 0.0;
     sides sd;
     ev_status st = allocate_sides(c, d->still, v, tau, d->yaw, ev_fmax(-a, 0.0), &d->wc, &d->rows,
                                   p_dis, p_chg, &sd, err);
@@ -354,18 +374,9 @@ static ev_status step_apply(sim_ctx *c, const step_demand *d, step_out *o, ev_er
     res->inverter_j += inverter_w * dt;
     res->gearbox_j += gearbox_w * dt;
     res->friction_j += friction;
-    /* rolling and aero are the road load as given (a coast-down's A + B V and C V^2); the part
-     * of it the drivetrain models already count is the separate driveline_drag term */
-    res->rolling_j += d->roll_measured_n * v * dt;
-    res->aero_j += d->aero_measured_n * v * dt;
-    res->kinetic_j += c->m_eff * a * v * dt;
-    res->driveline_drag_j += d->moved_n * v * dt;
-    res->potential_j += d->rl.grade_n * v * dt;
-    res->aux_j += cfg->aux_power_w * dt;
     res->unmet_j += unmet;
     res->undelivered_j += p_short * dt;
     res->undelivered_s += p_short > 0.0 ? dt : 0.0;
-    res->distance_m += v * dt;
     res->trace_miss_s += capped ? dt : 0.0;
     res->regen_limited_s += limited ? dt : 0.0;
     bat_state_step(cfg->bat, &c->bat, bp.current_a, dt);
@@ -390,6 +401,7 @@ static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade,
 {
     step_demand d;
     demand_at(c, v0, v1, dt, grade, yaw, &d);
+    vehicle_book(c, &d, c->res);
     return step_apply(c, &d, o, err);
 }
 
@@ -433,6 +445,9 @@ static ev_status run_backward(sim_ctx *c, size_t n, const cyc_trace *cyc, sim_tr
         step_demand d;
         demand_at(&c[0], cyc->speed_m_s[k], cyc->speed_m_s[k + 1], dt, grade_at(cyc, k),
                   yaw_at(c[0].cfg, k), &d);
+        d.rows.keep = n > 1; /* the strategies' evaluations at the step's speed share their
+                                motor halves (alloc_rows) */
+        vehicle_book(&c[0], &d, c[0].res);
         for (size_t i = 0; i < n; i++) {
             sim_trace *ti = t ? t[i] : NULL;
             trace_put(ti, k, cyc->time_s[k], cyc->speed_m_s[k], &o[i], &c[i].bat);
@@ -441,10 +456,20 @@ static ev_status run_backward(sim_ctx *c, size_t n, const cyc_trace *cyc, sim_tr
                 return st;
         }
     }
+    const sim_result *r0 = c[0].res;
     for (size_t i = 0; i < n; i++) {
         trace_put(t ? t[i] : NULL, cyc->n - 1, cyc->time_s[cyc->n - 1], cyc->speed_m_s[cyc->n - 1],
                   &o[i], &c[i].bat);
-        c[i].res->n_steps = cyc->n - 1;
+        sim_result *r = c[i].res;
+        r->n_steps = cyc->n - 1;
+        r->beyond_grip_s = r0->beyond_grip_s; /* vehicle_book's, booked in the first */
+        r->rolling_j = r0->rolling_j;
+        r->aero_j = r0->aero_j;
+        r->kinetic_j = r0->kinetic_j;
+        r->driveline_drag_j = r0->driveline_drag_j;
+        r->potential_j = r0->potential_j;
+        r->aux_j = r0->aux_j;
+        r->distance_m = r0->distance_m;
     }
     return EV_OK;
 }

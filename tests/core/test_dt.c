@@ -188,8 +188,51 @@ static void the_dc_link_voltage_scales_the_switching_loss(void)
     dt_model_free(d);
 }
 
+/* dt_eval_row's two halves (dt_eval_row_motor, then dt_eval_row_dc on that half) give what
+ * dt_eval_at gives, bit for bit, at any DC link and from one half for several links: what the
+ * strategies stepped together share (alloc_rows). Active and idle, with and without a
+ * motor-side decoupler. */
+static void one_motor_half_serves_every_dc_link(void)
+{
+    for (int dec = 0; dec < 2; dec++) {
+        dt_spec s = poly_drivetrain();
+        s.motor.kind = MOT_LOSS_PHYSICAL;
+        s.inverter = IGBT;
+        s.gearbox.decoupler = dec ? GBX_DECOUPLER_MOTOR_SIDE : GBX_DECOUPLER_NONE;
+        dt_model *d = dt_model_create(&s, NULL);
+        CHECK(d != NULL);
+        int n = 0;
+        for (double v = 0.0; v < dt_speed_max_m_s(d); v += 3.7) {
+            dt_row row;
+            dt_row_at(d, v, &row);
+            for (double f = -0.9; f <= 0.95; f += 0.15) {
+                const double tw = f > 0.0 ? f * row.wheel_max_nm : f * row.wheel_min_nm;
+                const dt_mode m = fabs(f) < 1e-9 ? DT_IDLE : DT_ACTIVE;
+                const double t = m == DT_IDLE ? 0.0 : tw;
+                dt_point half;
+                if (dt_eval_row_motor(&row, t, m, &half, NULL) != EV_OK)
+                    continue;
+                for (int k = 0; k < 3; k++) {
+                    const double dc_v = (0.8 + 0.15 * k) * s.motor.dc_voltage_v;
+                    dt_point whole;
+                    dt_dc dc;
+                    CHECK(dt_eval_at(d, v, t, m, dc_v, &whole, NULL) == EV_OK);
+                    CHECK(dt_eval_row_dc(&row, t, m, dc_v, &half, &dc, NULL) == EV_OK);
+                    CHECK(dc.inverter_w == whole.inverter_w && dc.loss_w == whole.loss_w &&
+                          dc.power_elec_w == whole.power_elec_w);
+                    CHECK(half.motor_w == whole.motor_w && half.gearbox_w == whole.gearbox_w);
+                    n++;
+                }
+            }
+        }
+        CHECK(n > 100);
+        dt_model_free(d);
+    }
+}
+
 int main(void)
 {
+    one_motor_half_serves_every_dc_link();
     the_dc_link_voltage_scales_the_switching_loss();
     im_flux_minimises_motor_plus_inverter_loss();
     the_chain_gives_the_hand_computed_loss();

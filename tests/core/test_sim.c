@@ -394,7 +394,9 @@ static void a_yaw_moment_costs_energy_and_keeps_the_ledger_closed(void)
 
 /* Strategies stepped together (sim_run_strategies) give bit for bit what each gives alone, traces
  * included: straight, with a yaw moment (two sides), near an empty pack (the battery limits) and
- * in the forward model. */
+ * in the forward model. Stepped together they share the motor halves of their evaluations at
+ * each step (alloc_rows: CA splitting as ED or SA, OPT or ICA at an end of r), each with the
+ * inverter at its own DC link; alone they evaluate every point whole. */
 static void strategies_stepped_together_give_what_each_gives_alone(void)
 {
     car c;
