@@ -223,18 +223,18 @@ ev_status alloc_side_loss(const alloc_vehicle *v, double speed_m_s, double tau_n
 
 static double r_min_of(const alloc_vehicle *v)
 {
-    return ev_fmin(ev_fmax(v->front_ratio_min, 0.0), 1.0);
+    return ev_min(ev_max(v->front_ratio_min, 0.0), 1.0);
 }
 
 static double r_max_of(const alloc_vehicle *v)
 {
-    return ev_fmin(ev_fmax(v->front_ratio_max, r_min_of(v)), 1.0);
+    return ev_min(ev_max(v->front_ratio_max, r_min_of(v)), 1.0);
 }
 
 double alloc_single_axle_r(const alloc_vehicle *v)
 {
     const double r = v->primary == ALLOC_REAR ? 0.0 : 1.0;
-    return ev_fmin(ev_fmax(r, r_min_of(v)), r_max_of(v));
+    return ev_min(ev_max(r, r_min_of(v)), r_max_of(v));
 }
 
 /* Feasible interval of r for |tau| with the envelopes within the caps and the lower bound
@@ -242,14 +242,14 @@ double alloc_single_axle_r(const alloc_vehicle *v)
 static bool r_interval(const alloc_vehicle *v, const side_env *env, double tau, double lo_extra,
                        const caps *cp, double *lo, double *hi)
 {
-    const double ef = ev_fmin(env->front, cp->front), er = ev_fmin(env->rear, cp->rear);
+    const double ef = ev_min(env->front, cp->front), er = ev_min(env->rear, cp->rear);
     if (!v->front.dt || !v->rear.dt) {
         *lo = *hi = v->front.dt ? 1.0 : 0.0;
         return fabs(tau) <= (v->front.dt ? ef : er) * (1.0 + 1e-12);
     }
     const double t = fabs(tau);
-    *lo = ev_fmax(ev_fmax(r_min_of(v), lo_extra), t > 0.0 ? 1.0 - er / t : 0.0);
-    *hi = ev_fmin(r_max_of(v), t > 0.0 ? ef / t : 1.0);
+    *lo = ev_max(ev_max(r_min_of(v), lo_extra), t > 0.0 ? 1.0 - er / t : 0.0);
+    *hi = ev_min(r_max_of(v), t > 0.0 ? ef / t : 1.0);
     if (*lo > *hi && *lo - *hi < 1e-12)
         *hi = *lo;
     return *lo <= *hi;
@@ -258,17 +258,17 @@ static bool r_interval(const alloc_vehicle *v, const side_env *env, double tau, 
 /* Largest side torque (magnitude) with r in [max(r_min, lo_extra), r_max] and the caps. */
 static double side_max(const alloc_vehicle *v, const side_env *env, double lo_extra, const caps *cp)
 {
-    const double ef = ev_fmin(env->front, cp->front), er = ev_fmin(env->rear, cp->rear);
+    const double ef = ev_min(env->front, cp->front), er = ev_min(env->rear, cp->rear);
     if (!v->front.dt)
         return er;
     if (!v->rear.dt)
         return ef;
-    const double rmin = ev_fmax(r_min_of(v), lo_extra), rmax = r_max_of(v);
+    const double rmin = ev_max(r_min_of(v), lo_extra), rmax = r_max_of(v);
     double t = ef + er;
     if (rmin > 0.0)
-        t = ev_fmin(t, ef / rmin); /* the front must take at least rmin of it */
+        t = ev_min(t, ef / rmin); /* the front must take at least rmin of it */
     if (rmax < 1.0)
-        t = ev_fmin(t, er / (1.0 - rmax)); /* the rear at least 1 - rmax */
+        t = ev_min(t, er / (1.0 - rmax)); /* the rear at least 1 - rmax */
     return t;
 }
 
@@ -1015,7 +1015,7 @@ static ev_status split_capped(const alloc_vehicle *v, const alloc_map *map, allo
                           "exceeds the drivetrains",
                           tau, speed);
     const double want = strategy_r(v, map, s, env, speed, tau, lo, hi);
-    const double r = ev_fmin(ev_fmax(want, lo), hi);
+    const double r = ev_min(ev_max(want, lo), hi);
     const ev_status st = fill_result(v, env, tau, r, out, err);
     if (st == EV_OK && tau != 0.0 && r != want && (cp->front < HUGE_VAL || cp->rear < HUGE_VAL) &&
         v->front.dt && v->rear.dt) {
@@ -1024,7 +1024,7 @@ static ev_status split_capped(const alloc_vehicle *v, const alloc_map *map, allo
          * uncapped one) */
         double lo0, hi0;
         out->cap_bound = !r_interval(v, env, tau, lo_extra, &NO_CAPS, &lo0, &hi0) ||
-                         ev_fmin(ev_fmax(want, lo0), hi0) != r;
+                         ev_min(ev_max(want, lo0), hi0) != r;
     }
     return st;
 }
@@ -1075,7 +1075,7 @@ ev_status alloc_side_rows(const alloc_vehicle *v, const alloc_map *map, alloc_st
         side_env env;
         side_envelopes_from(v, rows, speed, false, &env);
         const double t_max = side_max(v, &env, 0.0, &cp);
-        const double tau = ev_fmin(demand, t_max);
+        const double tau = ev_min(demand, t_max);
         out->capped = tau < demand * (1.0 - 1e-12);
         const ev_status st = split_capped(v, map, s, speed, tau, 0.0, &env, &cp, out, err);
         out->cap_bound =
@@ -1091,7 +1091,7 @@ ev_status alloc_side_rows(const alloc_vehicle *v, const alloc_map *map, alloc_st
     side_env env;
     side_envelopes_from(v, rows, speed, true, &env);
     const double b_max = side_max(v, &env, r_stab, &cp);
-    double tau = ev_fmax(regen_fade(v, speed) * demand, -b_max);
+    double tau = ev_max(regen_fade(v, speed) * demand, -b_max);
     ev_status st = split_capped(v, map, s, speed, tau, r_stab, &env, &cp, out, err);
     if (st == EV_OK && -out->power_elec_w > req->charge_power_max_w) {
         /* the largest share of tau the battery can take, at the same split */

@@ -147,10 +147,10 @@ void bat_power_limits(const bat_params *p, const bat_state *s, double *discharge
     const double r0 = s->r0_ohm, e = s->ocv_v - s->v_rc_v;
     /* Discharge: the current limit, the minimum voltage, and the power maximum at I = E/2R0. */
     double i_dis =
-        ev_fmin(p->max_discharge_current_a, ev_fmin((e - p->voltage_min_v) / r0, e / (2 * r0)));
-    double i_chg = ev_fmin(p->max_charge_current_a, (p->voltage_max_v - e) / r0);
-    i_dis = ev_fmax(i_dis, 0.0);
-    i_chg = ev_fmax(i_chg, 0.0);
+        ev_min(p->max_discharge_current_a, ev_min((e - p->voltage_min_v) / r0, e / (2 * r0)));
+    double i_chg = ev_min(p->max_charge_current_a, (p->voltage_max_v - e) / r0);
+    i_dis = ev_max(i_dis, 0.0);
+    i_chg = ev_max(i_chg, 0.0);
     *discharge_w_out = s->soc <= p->soc_min ? 0.0 : (e - r0 * i_dis) * i_dis;
     *charge_w_out = s->soc >= p->soc_max ? 0.0 : (e + r0 * i_chg) * i_chg;
 }

@@ -135,7 +135,7 @@ static ev_status inverter_loss(const dt_model *d, const mot_point *mp, double ac
     const double v_model = d->spec.motor.dc_voltage_v, v = dc_v > 0.0 ? dc_v : v_model;
     const inv_point pt = {.current_peak_a = mp->current_peak_a,
                           .modulation_index = ev_fmin(mp->modulation_index * (v_model / v), 1.2),
-                          .power_factor = ev_fmax(-1.0, ev_fmin(1.0, mp->power_factor)),
+                          .power_factor = ev_fmax(ev_fmin(mp->power_factor, 1.0), -1.0),
                           .dc_voltage_v = v,
                           .ac_power_w = ac_power_w};
     return inv_loss_eval(&d->spec.inverter, &pt, loss_w, err);

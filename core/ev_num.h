@@ -26,6 +26,20 @@ static inline double ev_fmax(double a, double b)
     return b != b ? a : (a > b ? a : b);
 }
 
+/* The smaller and the larger of two numbers, where neither can be a NaN (where one can, ev_fmin
+ * and ev_fmax): the same answers as those then, equal arguments included, in one instruction
+ * where ev_fmin and ev_fmax test their second argument for a NaN first (a simulation step's
+ * bounds on r and the battery's limits). */
+static inline double ev_min(double a, double b)
+{
+    return a < b ? a : b;
+}
+
+static inline double ev_max(double a, double b)
+{
+    return a > b ? a : b;
+}
+
 /* |(a, b)|: hypot without its guards against overflow and underflow, which cost a tenth of a
  * motor table's build; for physical magnitudes (currents, voltages, fluxes) far from the ends
  * of the double range. */

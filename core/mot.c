@@ -651,7 +651,7 @@ static ev_status eval_row(const mot_model *m, const mot_row *row, double torque_
     const bool sq = m->ops->drive_from_squares;
     out->current_peak_a = sq ? sqrt(ev_fmax(q[1], 0.0)) : q[1];
     out->modulation_index = sq ? sqrt(ev_fmax(q[2], 0.0)) : q[2];
-    out->power_factor = ev_fmax(-1.0, ev_fmin(1.0, q[3]));
+    out->power_factor = ev_fmax(ev_fmin(q[3], 1.0), -1.0);
     out->inverter_active = true;
     out->feasible = true;
     return EV_OK;

@@ -100,6 +100,16 @@ int main(void)
             CHECK((isnan(hi_) && isnan(fmax(a, b))) ||
                   (hi_ == fmax(a, b) && !signbit(hi_) == !signbit(fmax(a, b))));
         }
+    /* ev_min and ev_max of two numbers: C's fmin and fmax, signed zeros as ev_fmin gives them
+     * (the second of equal arguments), and a NaN first argument still gives the second */
+    for (size_t i = 0; i < sizeof vals / sizeof vals[0]; i++)
+        for (size_t j = 0; j + 1 < sizeof vals / sizeof vals[0]; j++) {
+            const double a = vals[i], b = vals[j];
+            const double lo = ev_min(a, b), hi_ = ev_max(a, b);
+            CHECK(lo == fmin(a, b) && !signbit(lo) == !signbit(ev_fmin(a, b)));
+            CHECK(hi_ == fmax(a, b) && !signbit(hi_) == !signbit(ev_fmax(a, b)));
+        }
+    CHECK(ev_min(-0.0, 0.0) == 0.0 && !signbit(ev_min(-0.0, 0.0)) && signbit(ev_min(0.0, -0.0)));
     CHECK(ev_fmin(NAN, 1.0) == 1.0 && ev_fmin(1.0, NAN) == 1.0 && isnan(ev_fmin(NAN, NAN)));
     CHECK(ev_fmax(NAN, -1.0) == -1.0 && ev_fmax(-1.0, NAN) == -1.0 && isnan(ev_fmax(NAN, NAN)));
     CHECK(ev_norm(3e5, 4e5) == 5e5 && ev_norm(-3.0, 4.0) == 5.0);
