@@ -31,6 +31,10 @@ def test_dockerfile():
     check(entry[0] == "evtorqued" and "--allow-remote" in entry and "--db" in entry, "entrypoint starts the daemon")
     with open(os.path.join(ROOT, ".ci", "run")) as f:
         check("make test" in f.read(), "CI runs make test, whose build step the Dockerfile runs")
+    with open(os.path.join(ROOT, ".dockerignore")) as f:
+        ignored = [l.strip() for l in f if l.strip() and not l.startswith("#")]
+    check("build/" in ignored and "build-*/" in ignored and "node_modules/" in ignored,
+          "the image's context leaves out local build directories (another checkout's CMake cache)")
 
 
 # compose and Kubernetes manifests
