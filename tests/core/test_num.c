@@ -5,6 +5,7 @@
 #include "ev_num.h"
 
 #include <math.h>
+#include <stdbool.h>
 
 static double parabola(const void *ctx, double x)
 {
@@ -89,16 +90,19 @@ int main(void)
     counted hi = {-1.0, 0};
     CHECK_NEAR_ABS(ev_feasible_max(cubic_counted, &hi, 0.0, 3.0, 28.0, 1e-12, 0.0), 0.0, 0.0);
 
-    /* the inlined fmin and fmax: what C's fmin and fmax give, NaN arguments included */
+    /* the inlined fmin and fmax: what C's fmin and fmax give, NaN arguments included; of equal
+     * arguments (-0 and +0: C lets fmin give either, and the compiler folds it as it likes)
+     * the second */
     const double vals[] = {-2.5, -0.0, 0.0, 1e-300, 3.0, HUGE_VAL, -HUGE_VAL, NAN};
     for (size_t i = 0; i < sizeof vals / sizeof vals[0]; i++)
         for (size_t j = 0; j < sizeof vals / sizeof vals[0]; j++) {
             const double a = vals[i], b = vals[j];
             const double lo = ev_fmin(a, b), hi_ = ev_fmax(a, b);
+            const bool eq = a == b;
             CHECK((isnan(lo) && isnan(fmin(a, b))) ||
-                  (lo == fmin(a, b) && !signbit(lo) == !signbit(fmin(a, b))));
+                  (lo == fmin(a, b) && !signbit(lo) == !signbit(eq ? b : fmin(a, b))));
             CHECK((isnan(hi_) && isnan(fmax(a, b))) ||
-                  (hi_ == fmax(a, b) && !signbit(hi_) == !signbit(fmax(a, b))));
+                  (hi_ == fmax(a, b) && !signbit(hi_) == !signbit(eq ? b : fmax(a, b))));
         }
     /* ev_min and ev_max of two numbers: C's fmin and fmax, signed zeros as ev_fmin gives them
      * (the second of equal arguments), and a NaN first argument still gives the second */
