@@ -32,8 +32,10 @@ endif()
 # writes to pgo-profile/ tell the compiler which branches and calls are hot. They are named by
 # the object files' paths below each build directory, so the two builds match. Code the training
 # does not reach is optimised as without a profile, and a source changed since the training
-# trains again first. The floating-point code is the same either way: the same bytes out, about
-# 10 % fewer instructions. EVTORQUE_PGO=OFF: a plain Release build.
+# trains again first. The training build gets this build's compiler and flags: GCC stops on
+# counts from differently compiled code (under -Werror: "missing counts for called function").
+# The floating-point code is the same either way: the same bytes out, about 10 % fewer
+# instructions. EVTORQUE_PGO=OFF: a plain Release build.
 set(EVTORQUE_PGO "ON" CACHE STRING "profile-guided optimisation of Release builds: ON or OFF")
 if(NOT EVTORQUE_PGO STREQUAL "generate") # the training build is told where they go
   set(EVTORQUE_PGO_DIR "${CMAKE_BINARY_DIR}/pgo-profile")
@@ -188,6 +190,9 @@ if(ev_pgo_use)
     COMMAND ${CMAKE_COMMAND} -S ${CMAKE_CURRENT_SOURCE_DIR} -B ${ev_pgo_build} -G ${CMAKE_GENERATOR}
             -DCMAKE_BUILD_TYPE=Release -DCMAKE_C_COMPILER=${CMAKE_C_COMPILER}
             -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER} -DEVTORQUE_WERROR=${EVTORQUE_WERROR}
+            "-DCMAKE_C_FLAGS=${CMAKE_C_FLAGS}" "-DCMAKE_CXX_FLAGS=${CMAKE_CXX_FLAGS}"
+            "-DCMAKE_C_FLAGS_RELEASE=${CMAKE_C_FLAGS_RELEASE}"
+            "-DCMAKE_CXX_FLAGS_RELEASE=${CMAKE_CXX_FLAGS_RELEASE}"
             -DEVTORQUE_PGO=generate -DEVTORQUE_PGO_DIR=${EVTORQUE_PGO_DIR}
     COMMAND ${CMAKE_COMMAND} -E env --unset=MAKEFLAGS --unset=MFLAGS
             ${CMAKE_COMMAND} --build ${ev_pgo_build} --target evtorque -j ${ev_pgo_jobs}
