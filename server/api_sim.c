@@ -123,23 +123,55 @@ static int setup(const api_spec *s, const api_alloc *shared, const alloc_map *sh
     return 0;
 }
 
-/* The edges and the bins as printed arrays (api_json_numbers): 290 numbers an axle. */
-static cJSON *histogram(const sim_axle *ax)
+/* One axle's histogram edges as printed, kept for the next strategy of the request: its bounds
+ * are the drivetrain's, the same for every strategy, and printing 34 edges costs more than the
+ * 256 bins (each edge a shortest round-trip conversion). */
+typedef struct edges_kept {
+    bool set;
+    double v_max, t_min, t_max; /* the bounds they were printed from */
+    cJSON *speed, *torque;      /* owned */
+} edges_kept;
+
+static void edges_kept_free(edges_kept kept[2])
+{
+    for (int k = 0; k < 2; k++) {
+        cJSON_Delete(kept[k].speed);
+        cJSON_Delete(kept[k].torque);
+        kept[k] = (edges_kept){0};
+    }
+}
+
+/* The edges and the bins as printed arrays (api_json_numbers): 290 numbers an axle; the edges
+ * copied from kept where they were printed from the same bounds, else printed and kept. */
+static cJSON *histogram(const sim_axle *ax, edges_kept *kept)
 {
     cJSON *h = cJSON_CreateObject();
-    double sp[SIM_HIST_N + 1], tq[SIM_HIST_N + 1];
-    for (int i = 0; i <= SIM_HIST_N; i++) {
-        sp[i] = 3.6 * ax->hist_speed_max_m_s * i / SIM_HIST_N;
-        tq[i] = -ax->hist_torque_min_nm +
-                (ax->hist_torque_max_nm + ax->hist_torque_min_nm) * i / SIM_HIST_N;
+    const bool same = kept->set && kept->v_max == ax->hist_speed_max_m_s &&
+                      kept->t_min == ax->hist_torque_min_nm &&
+                      kept->t_max == ax->hist_torque_max_nm;
+    if (!same) {
+        double sp[SIM_HIST_N + 1], tq[SIM_HIST_N + 1];
+        for (int i = 0; i <= SIM_HIST_N; i++) {
+            sp[i] = 3.6 * ax->hist_speed_max_m_s * i / SIM_HIST_N;
+            tq[i] = -ax->hist_torque_min_nm +
+                    (ax->hist_torque_max_nm + ax->hist_torque_min_nm) * i / SIM_HIST_N;
+        }
+        cJSON_Delete(kept->speed);
+        cJSON_Delete(kept->torque);
+        *kept = (edges_kept){true,
+                             ax->hist_speed_max_m_s,
+                             ax->hist_torque_min_nm,
+                             ax->hist_torque_max_nm,
+                             api_json_numbers(sp, SIM_HIST_N + 1, 0),
+                             api_json_numbers(tq, SIM_HIST_N + 1, 0)};
     }
-    api_put(h, "speed_kmh_edges", api_json_numbers(sp, SIM_HIST_N + 1, 0));
-    api_put(h, "wheel_torque_nm_edges", api_json_numbers(tq, SIM_HIST_N + 1, 0));
+    api_put(h, "speed_kmh_edges", cJSON_Duplicate(kept->speed, false));
+    api_put(h, "wheel_torque_nm_edges", cJSON_Duplicate(kept->torque, false));
     api_put(h, "time_s", api_json_numbers(&ax->hist_s[0][0], SIM_HIST_N * SIM_HIST_N, SIM_HIST_N));
     return h;
 }
 
-static cJSON *drivetrains_json(const sim_result *r, const api_alloc *a)
+static cJSON *drivetrains_json(const sim_result *r, const api_alloc *a, edges_kept kept[2])
 {
     cJSON *o = cJSON_CreateObject();
     static const char *const names[2] = {"front", "rear"};
@@ -153,7 +185,7 @@ static cJSON *drivetrains_json(const sim_result *r, const api_alloc *a)
         cJSON_AddNumberToObject(d, "loss_wh", WH(ax->loss_j));
         cJSON_AddNumberToObject(d, "idle_s", ax->idle_s);
         cJSON_AddNumberToObject(d, "active_s", ax->active_s);
-        api_put(d, "histogram", histogram(ax));
+        api_put(d, "histogram", histogram(ax, &kept[k]));
     }
     return o;
 }
@@ -216,7 +248,8 @@ static cJSON *traces_json(sim_trace *t, size_t n)
     return o;
 }
 
-static cJSON *result_json(const api_spec *s, const sim_setup *st, const sim_result *r)
+static cJSON *result_json(const api_spec *s, const sim_setup *st, const sim_result *r,
+                          edges_kept kept[2])
 {
     cJSON *o = cJSON_CreateObject();
     const double km = r->distance_m / 1000.0;
@@ -260,7 +293,7 @@ static cJSON *result_json(const api_spec *s, const sim_setup *st, const sim_resu
         cJSON_AddNumberToObject(o, "speed_error_rms_kmh", 3.6 * r->speed_error_rms_m_s);
         cJSON_AddNumberToObject(o, "speed_error_max_kmh", 3.6 * r->speed_error_max_m_s);
     }
-    api_put(o, "drivetrains", drivetrains_json(r, st->va));
+    api_put(o, "drivetrains", drivetrains_json(r, st->va, kept));
     return o;
 }
 
@@ -342,6 +375,7 @@ static int run_all(const api_spec *s, const sim_setup *st, cJSON *results,
     if (interval < 0.0)
         return -1;
     const size_t batch = s->options.traces && cfg.forward ? 1 : ns; /* strategies a run takes */
+    edges_kept kept[2] = {{0}}; /* each axle's histogram edges, printed once */
     for (size_t i0 = 0; i0 < ns; i0 += batch) {
         const size_t m = ns - i0 < batch ? ns - i0 : batch;
         sim_trace t[ALLOC_STRATEGY_COUNT] = {{0}};
@@ -349,9 +383,11 @@ static int run_all(const api_spec *s, const sim_setup *st, cJSON *results,
         double *buf = NULL;
         if (s->options.traces) {
             buf = calloc(m * N_TRACE_COLS * n, sizeof *buf);
-            if (!buf)
+            if (!buf) {
+                edges_kept_free(kept);
                 return api_fail(err, API_E_OUT_OF_MEMORY, "", "out of memory for %zu trace steps",
                                 n);
+            }
             for (size_t i = 0; i < m; i++) {
                 for (size_t c = 0; c < N_TRACE_COLS; c++)
                     *trace_column(&t[i], c) = buf + (i * N_TRACE_COLS + c) * n;
@@ -361,11 +397,12 @@ static int run_all(const api_spec *s, const sim_setup *st, cJSON *results,
         sim_result r[ALLOC_STRATEGY_COUNT];
         if (run_core(&cfg, st, s->strategies.v + i0, m, r, buf ? tp : NULL, err)) {
             free(buf);
+            edges_kept_free(kept);
             return -1;
         }
         for (size_t i = 0; i < m; i++) {
             const alloc_strategy k = s->strategies.v[i0 + i];
-            cJSON *o = result_json(s, st, &r[i]);
+            cJSON *o = result_json(s, st, &r[i], kept);
             if (buf)
                 api_put(o, "traces", traces_json(&t[i], thin_traces(&t[i], n, interval)));
             api_put(results, alloc_strategy_name(k), o);
@@ -373,6 +410,7 @@ static int run_all(const api_spec *s, const sim_setup *st, cJSON *results,
         }
         free(buf);
     }
+    edges_kept_free(kept);
     return 0;
 }
 

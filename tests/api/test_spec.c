@@ -444,11 +444,12 @@ static void every_preset_normalises(void)
 }
 
 /* An answer built while an allocation failed is never passed on as whole: the check after
- * building says so whichever allocation failed, and the answer of a clean build passes. */
+ * building says so whichever allocation failed, and the answer of a clean build passes. Two
+ * strategies: the second copies the histogram edges the first printed. */
 static void an_answer_built_short_of_memory_is_refused(void)
 {
     static const char text[] =
-        "{\"preset\": \"quad-suv\", \"cycle\": \"sc03\", \"strategies\": [\"ED\"]}";
+        "{\"preset\": \"quad-suv\", \"cycle\": \"sc03\", \"strategies\": [\"ED\", \"SA\"]}";
     api_spec s;
     api_error err = {0};
     CHECK(api_spec_parse(text, strlen(text), &s, &err) == 0);
@@ -457,7 +458,7 @@ static void an_answer_built_short_of_memory_is_refused(void)
     CHECK(whole != NULL);
     cJSON_Delete(whole);
     int refused = 0, failed = 0, whole_when_clean = 1;
-    for (unsigned long n = 1; n < 2000; n += 13) { /* the answer makes about 520 */
+    for (unsigned long n = 1; n < 2000; n += 13) { /* the answer makes about 650 */
         api_json_fail_nth(n);
         api_error e = {0};
         cJSON *out = api_json_checked(api_simulate_run(&s, &e), &e);
