@@ -63,8 +63,11 @@ done
 for t in im-80kw srm-80kw; do
     echo "{\"preset\": \"quad-suv\", \"cycle\": \"udds\", \"strategies\": [\"ED\", \"SA\"], \"front\": {\"drivetrain\": {\"preset\": \"$t\"}}}" >> "$dir/train.jsonl"
 done
-"$evt" batch "$dir/train.jsonl" --jobs 1 --out "$dir/train.out" > /dev/null 2>&1 || {
-    echo "pgo_train: the training batch failed" >&2
+"$evt" batch "$dir/train.jsonl" --jobs 1 --out "$dir/train.out" > /dev/null 2> "$dir/train.err" || {
+    echo "pgo_train: the training batch failed (a spec's error or a crash of the instrumented" \
+        "evtorque; build with -DEVTORQUE_PGO=OFF to look at it without the training):" >&2
+    tail -5 "$dir/train.err" >&2
+    grep -m 3 '"error"' "$dir/train.out" >&2 2> /dev/null || true
     exit 1
 }
 "$evt" perf examples/custom-rwd.json > /dev/null
