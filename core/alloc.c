@@ -954,8 +954,8 @@ static double strategy_r(const alloc_vehicle *v, const alloc_map *map, alloc_str
     return 0.5;
 }
 
-static ev_status fill_result(const alloc_vehicle *v, const side_env *env, double tau, double r,
-                             alloc_result *out, ev_err *err)
+static inline ev_status fill_result(const alloc_vehicle *v, const side_env *env, double tau,
+                                    double r, alloc_result *out, ev_err *err)
 {
     wheel_eval f, b;
     const ev_status st = env->lent && env->lent->keep ? side_eval_kept(v, env, tau, r, &f, &b, err)
