@@ -46,8 +46,8 @@ static double wheel_env(const alloc_axle *a, double v, bool braking)
 typedef struct side_env {
     double front, rear;
     const dt_row *front_row, *rear_row; /* set where the axle has a drivetrain: own or lent */
-    alloc_rows *lent;                   /* the rows lent, where the results' motor halves are
-                                           kept (alloc_rows); NULL: none lent */
+    alloc_rows *lent;                   /* the rows lent where they keep the results' motor
+                                           halves (alloc_rows.keep), else NULL */
     alloc_rows own;                     /* the rows when none are lent */
 } side_env;
 
@@ -82,7 +82,7 @@ static void side_envelopes_from(const alloc_vehicle *v, alloc_rows *rows, double
         rows = &out->own;
         out->lent = NULL;
     } else {
-        out->lent = rows;
+        out->lent = rows->keep ? rows : NULL;
     }
     out->front_row = &rows->front;
     out->rear_row = &rows->rear;
@@ -174,31 +174,29 @@ static bool same_drivetrains(const alloc_vehicle *v)
     return v->front.dt && v->rear.dt == v->front.dt && v->rear.shared == v->front.shared;
 }
 
-static inline ev_status side_eval(const alloc_vehicle *v, const side_env *env, double tau, double r,
-                                  wheel_eval *f, wheel_eval *b, ev_err *err)
+/* A side's two wheels at tau split r; kept: the rows lent where the motor halves are kept
+ * (wheel_loss_kept), or NULL (one evaluation whole each). Only a result's evaluations keep them;
+ * the minimisers' trials would only crowd them. */
+static inline ev_status side_eval_in(const alloc_vehicle *v, const side_env *env, alloc_rows *kept,
+                                     double tau, double r, wheel_eval *f, wheel_eval *b,
+                                     ev_err *err)
 {
     const double tf = tau == 0.0 ? 0.0 : r * tau, tr = tau == 0.0 ? 0.0 : (1.0 - r) * tau;
-    ev_status st = wheel_loss(&v->front, env->front_row, tf, v->dc_voltage_v, f, err);
+    const double dc_v = v->dc_voltage_v;
+    ev_status st = kept ? wheel_loss_kept(&v->front, env->front_row, kept, tf, dc_v, f, err)
+                        : wheel_loss(&v->front, env->front_row, tf, dc_v, f, err);
     if (st == EV_OK && tr == tf && same_drivetrains(v)) /* the rear's is the front's */
         *b = *f;
     else if (st == EV_OK)
-        st = wheel_loss(&v->rear, env->rear_row, tr, v->dc_voltage_v, b, err);
+        st = kept ? wheel_loss_kept(&v->rear, env->rear_row, kept, tr, dc_v, b, err)
+                  : wheel_loss(&v->rear, env->rear_row, tr, dc_v, b, err);
     return st;
 }
 
-/* side_eval with the motor halves kept in the rows lent (alloc_rows.keep): the same result. Only
- * a result's evaluations keep them; the minimisers' trials would only crowd them. */
-static ev_status side_eval_kept(const alloc_vehicle *v, const side_env *env, double tau, double r,
-                                wheel_eval *f, wheel_eval *b, ev_err *err)
+static inline ev_status side_eval(const alloc_vehicle *v, const side_env *env, double tau, double r,
+                                  wheel_eval *f, wheel_eval *b, ev_err *err)
 {
-    const double tf = tau == 0.0 ? 0.0 : r * tau, tr = tau == 0.0 ? 0.0 : (1.0 - r) * tau;
-    alloc_rows *kept = env->lent;
-    ev_status st = wheel_loss_kept(&v->front, env->front_row, kept, tf, v->dc_voltage_v, f, err);
-    if (st == EV_OK && tr == tf && same_drivetrains(v))
-        *b = *f;
-    else if (st == EV_OK)
-        st = wheel_loss_kept(&v->rear, env->rear_row, kept, tr, v->dc_voltage_v, b, err);
-    return st;
+    return side_eval_in(v, env, NULL, tau, r, f, b, err);
 }
 
 static double side_loss(const alloc_vehicle *v, const side_env *env, double tau, double r)
@@ -958,8 +956,7 @@ static inline ev_status fill_result(const alloc_vehicle *v, const side_env *env,
                                     double r, alloc_result *out, ev_err *err)
 {
     wheel_eval f, b;
-    const ev_status st = env->lent && env->lent->keep ? side_eval_kept(v, env, tau, r, &f, &b, err)
-                                                      : side_eval(v, env, tau, r, &f, &b, err);
+    const ev_status st = side_eval_in(v, env, env->lent, tau, r, &f, &b, err);
     if (st != EV_OK)
         return st;
     out->r = r;

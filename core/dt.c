@@ -195,7 +195,8 @@ void dt_row_at(const dt_model *d, double speed_m_s, dt_row *out)
     wheel_envelope(d, w_m, out->motor.t_max, &out->wheel_max_nm, &out->wheel_min_nm);
 }
 
-/* The two halves' bodies, inlined in dt_eval_row and in their own functions. */
+/* The two halves' bodies, inlined in dt_eval_row and in their own functions (dt_eval_row
+ * calling the two public functions instead cost 1.5-2 % of a simulation's instructions). */
 static inline ev_status motor_part(const dt_row *row, double wheel_torque_nm, dt_mode mode,
                                    dt_point *out, ev_err *err)
 {

@@ -295,6 +295,8 @@ static void demand_at(const sim_ctx *c, double v0, double v1, double dt, double 
 static void vehicle_book(const sim_ctx *c, const step_demand *d, sim_result *res)
 {
     const double v = d->v, dt = d->dt;
+    /* More longitudinal force than all four tyres can transmit: no powertrain can follow the
+     * cycle here (a step from 0 to 500 km/h in 1 ms); reported, never silently absorbed. */
     res->beyond_grip_s += fabs(d->force) > d->grip_n ? dt : 0.0;
     /* rolling and aero are the road load as given (a coast-down's A + B V and C V^2); the part
      * of it the drivetrain models already count is the separate driveline_drag term */
@@ -307,9 +309,21 @@ static void vehicle_book(const sim_ctx *c, const step_demand *d, sim_result *res
     res->distance_m += v * dt;
 }
 
+/* What vehicle_book booked in src, into dst (a strategy stepped with src's). */
+static void vehicle_copy(sim_result *dst, const sim_result *src)
+{
+    dst->beyond_grip_s = src->beyond_grip_s;
+    dst->rolling_j = src->rolling_j;
+    dst->aero_j = src->aero_j;
+    dst->kinetic_j = src->kinetic_j;
+    dst->driveline_drag_j = src->driveline_drag_j;
+    dst->potential_j = src->potential_j;
+    dst->aux_j = src->aux_j;
+    dst->distance_m = src->distance_m;
+}
+
 /* The step of demand d for one strategy: allocation, battery, the strategy's ledger (the
- * vehicle's is vehicle_book's); what it did to *o (NULL:
- * not wanted). */
+ * vehicle's is vehicle_book's); what it did to *o (NULL: not wanted). */
 static ev_status step_apply(sim_ctx *c, step_demand *d, step_out *o, ev_err *err)
 {
     const sim_config *cfg = c->cfg;
@@ -320,8 +334,6 @@ static ev_status step_apply(sim_ctx *c, step_demand *d, step_out *o, ev_err *err
     res->soc_min_reached = res->soc_min_reached || (tau > 0.0 && p_dis <= 0.0);
     res->soc_max_reached = res->soc_max_reached || (tau < 0.0 && p_chg <= 0.0);
     const bool beyond_adhesion = d->beyond_adhesion;
-    /* More longitudinal force than all four tyres can transmit: no powertrain can follow the
-     * cycle here (a step from 0 to 500 km/h in 1 ms); reported, never silently absorbed. */
     sides sd;
     ev_status st = allocate_sides(c, d->still, v, tau, d->yaw, ev_fmax(-a, 0.0), &d->wc, &d->rows,
                                   p_dis, p_chg, &sd, err);
@@ -456,20 +468,12 @@ static ev_status run_backward(sim_ctx *c, size_t n, const cyc_trace *cyc, sim_tr
                 return st;
         }
     }
-    const sim_result *r0 = c[0].res;
     for (size_t i = 0; i < n; i++) {
         trace_put(t ? t[i] : NULL, cyc->n - 1, cyc->time_s[cyc->n - 1], cyc->speed_m_s[cyc->n - 1],
                   &o[i], &c[i].bat);
-        sim_result *r = c[i].res;
-        r->n_steps = cyc->n - 1;
-        r->beyond_grip_s = r0->beyond_grip_s; /* vehicle_book's, booked in the first */
-        r->rolling_j = r0->rolling_j;
-        r->aero_j = r0->aero_j;
-        r->kinetic_j = r0->kinetic_j;
-        r->driveline_drag_j = r0->driveline_drag_j;
-        r->potential_j = r0->potential_j;
-        r->aux_j = r0->aux_j;
-        r->distance_m = r0->distance_m;
+        c[i].res->n_steps = cyc->n - 1;
+        if (i > 0) /* vehicle_book booked the first */
+            vehicle_copy(c[i].res, c[0].res);
     }
     return EV_OK;
 }

@@ -5,14 +5,11 @@
 # strategies), single- and two-drivetrain cars, the three motor technologies, both models, the
 # map strategies and OPT; no figure of any benchmark is read here, and the mix changes no
 # result: the compiler only learns which branches and calls are hot.
-# Runs again only when the instrumented program is newer than the last run's stamp.
+# CMake runs it when a source or this mix changed; it writes PROFILE_DIR/.trained when done.
 set -eu
 evt=$1
 prof=$2
 stamp="$prof/.trained"
-if [ -f "$stamp" ] && [ "$stamp" -nt "$evt" ]; then
-    exit 0
-fi
 rm -rf "$prof"
 mkdir -p "$prof"
 dir=$(mktemp -d)

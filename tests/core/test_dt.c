@@ -190,8 +190,11 @@ static void the_dc_link_voltage_scales_the_switching_loss(void)
 
 /* dt_eval_row's two halves (dt_eval_row_motor, then dt_eval_row_dc on that half) give what
  * dt_eval_at gives, bit for bit, at any DC link and from one half for several links: what the
- * strategies stepped together share (alloc_rows). Active and idle, with and without a
- * motor-side decoupler. */
+ * strategies stepped together share (alloc_rows). The DC half is also worked out by hand from
+ * the motor half: the bridge's loss (inv_loss_eval) at the half's current, its modulation index
+ * scaled by the model's over the link's voltage (at most 1.2), its power factor, and the link's
+ * voltage, nothing where the inverter is off; then P_elec = T_w w_w + the three losses (idle:
+ * the losses). Active and idle, with and without a motor-side decoupler. */
 static void one_motor_half_serves_every_dc_link(void)
 {
     for (int dec = 0; dec < 2; dec++) {
@@ -220,6 +223,19 @@ static void one_motor_half_serves_every_dc_link(void)
                     CHECK(dt_eval_row_dc(&row, t, m, dc_v, &half, &dc, NULL) == EV_OK);
                     CHECK(dc.inverter_w == whole.inverter_w && dc.loss_w == whole.loss_w &&
                           dc.power_elec_w == whole.power_elec_w);
+                    double inv = 0.0;
+                    if (half.motor.inverter_active) {
+                        const double mi = half.motor.modulation_index * s.motor.dc_voltage_v / dc_v;
+                        const inv_point ip = {half.motor.current_peak_a, fmin(mi, 1.2),
+                                              fmax(-1.0, fmin(1.0, half.motor.power_factor)), dc_v,
+                                              0.0};
+                        CHECK(inv_loss_eval(&IGBT, &ip, &inv, NULL) == EV_OK);
+                    }
+                    const double loss = half.motor_w + inv + half.gearbox_w;
+                    CHECK_NEAR_REL(dc.inverter_w, inv, 1e-12);
+                    CHECK_NEAR_REL(dc.loss_w, loss, 1e-12);
+                    CHECK_NEAR_REL(dc.power_elec_w,
+                                   m == DT_IDLE ? loss : t * row.wheel_speed_rad_s + loss, 1e-12);
                     CHECK(half.motor_w == whole.motor_w && half.gearbox_w == whole.gearbox_w);
                     n++;
                 }
