@@ -153,19 +153,20 @@ static void axle_account(sim_ctx *c, const alloc_result *r, double mult, double 
     const double loss[2] = {r->front_motor_w + r->front_inverter_w + r->front_gearbox_w,
                             r->rear_motor_w + r->rear_inverter_w + r->rear_gearbox_w};
     const double tau[2] = {r->front_nm, r->rear_nm};
+    const double h = 0.5 * mult * dt; /* one wheel's share of the step's time */
     for (int k = 0; k < 2; k++) {
         if (!c->book[k].present)
             continue;
         sim_axle *ax = &c->res->axle[k];
         const double p = mult * (tau[k] * w + loss[k]);
-        ax->energy_out_j += ev_fmax(p, 0.0) * dt;
-        ax->energy_in_j += ev_fmax(-p, 0.0) * dt;
+        ax->energy_out_j += ev_max(p, 0.0) * dt;
+        ax->energy_in_j += ev_max(-p, 0.0) * dt;
         ax->loss_j += mult * loss[k] * dt;
-        if (v > 0.0 && tau[k] == 0.0)
-            ax->idle_s += 0.5 * mult * dt;
         if (tau[k] != 0.0)
-            ax->active_s += 0.5 * mult * dt;
-        hist_add(&c->book[k], ax, v, tau[k], 0.5 * mult * dt);
+            ax->active_s += h;
+        else if (v > 0.0)
+            ax->idle_s += h;
+        hist_add(&c->book[k], ax, v, tau[k], h);
     }
 }
 
@@ -205,9 +206,10 @@ static ev_status allocate_sides(sim_ctx *c, bool still, double v, double tau_tot
     return EV_OK;
 }
 
-/* Sum of a side field over the step, both sides counted. */
-#define SIDES_SUM(sd, field)                                                                       \
-    ((sd)->mult * ((sd)->r[0].field + ((sd)->n == 2 ? (sd)->r[1].field : 0.0)))
+/* Sum of a side field over the step, both sides counted (n: the sides' count, sd->n, given
+ * as a constant where the caller is specialised for it). */
+#define SIDES_SUM(sd, n, field)                                                                    \
+    ((n) == 2 ? (sd)->mult * ((sd)->r[0].field + (sd)->r[1].field) : (sd)->mult * (sd)->r[0].field)
 
 /* Zero-torque drag (N) of every drivetrain at speed v: what a coast-down with the drivetrains
  * coupled measured of them (their idle loss over v), for taking out of its road load. */
@@ -322,28 +324,20 @@ static void vehicle_copy(sim_result *dst, const sim_result *src)
     dst->distance_m = src->distance_m;
 }
 
-/* The step of demand d for one strategy: allocation, battery, the strategy's ledger (the
- * vehicle's is vehicle_book's); what it did to *o (NULL: not wanted). */
-static ev_status step_apply(sim_ctx *c, step_demand *d, step_out *o, ev_err *err)
+/* The ledger of a step whose sides sd the allocation gave (p_dis: the pack's discharge limit
+ * before it), with n = sd->n: called with n a constant, so that the common case of both sides
+ * alike is compiled without the second side's terms. */
+static inline ev_status step_book(sim_ctx *c, const step_demand *d, const sides *sd, int n,
+                                  double p_dis, step_out *o, ev_err *err)
 {
     const sim_config *cfg = c->cfg;
     sim_result *res = c->res;
-    const double v = d->v, a = d->a, dt = d->dt, force = d->force, tau = d->tau;
-    double p_dis, p_chg;
-    bat_power_limits(cfg->bat, &c->bat, &p_dis, &p_chg);
-    res->soc_min_reached = res->soc_min_reached || (tau > 0.0 && p_dis <= 0.0);
-    res->soc_max_reached = res->soc_max_reached || (tau < 0.0 && p_chg <= 0.0);
-    const bool beyond_adhesion = d->beyond_adhesion;
-    sides sd;
-    ev_status st = allocate_sides(c, d->still, v, tau, d->yaw, ev_fmax(-a, 0.0), &d->wc, &d->rows,
-                                  p_dis, p_chg, &sd, err);
-    if (st != EV_OK)
-        return st;
+    const double v = d->v, dt = d->dt, force = d->force;
     /* The pack delivers no more than its discharge limit (zero at soc_min): what the aux load,
      * standby and drag losses would still draw beyond it is not delivered (MODEL.md 4). The
      * allocation already keeps traction within the limit, so this binds only when those loads
      * alone exceed it; a relative tolerance keeps the allocator's feasible points untouched. */
-    const double p_sides = SIDES_SUM(&sd, power_elec_w);
+    const double p_sides = SIDES_SUM(sd, n, power_elec_w);
     const double p_want = p_sides + cfg->aux_power_w;
     const double p_allow = ev_fmax(p_dis, 0.0);
     const double p_short = p_want > p_allow * (1.0 + 1e-9) + 1e-9 ? p_want - p_allow : 0.0;
@@ -351,31 +345,32 @@ static ev_status step_apply(sim_ctx *c, step_demand *d, step_out *o, ev_err *err
     if (p_short > 0.0 && p_dis <= 0.0)
         res->soc_min_reached = true;
     bat_point bp;
-    st = bat_current_for_power(cfg->bat, &c->bat, p_term, &bp, NULL, err);
+    const ev_status st = bat_current_for_power(cfg->bat, &c->bat, p_term, &bp, NULL, err);
     if (st != EV_OK)
         return st;
     c->av.dc_voltage_v = bp.terminal_v; /* the next step's DC link: this one's sag and SOC */
     const double w = v * c->inv_r_w;
     double unmet = 0.0, friction = 0.0;
-    bool capped = beyond_adhesion, limited = false, bound = beyond_adhesion;
-    for (int k = 0; k < sd.n; k++) {
-        const double miss = sd.tau[k] - sd.r[k].delivered_nm;
-        unmet += sd.tau[k] > 0.0 ? sd.mult * miss * w * dt : 0.0;
-        friction += sd.tau[k] < 0.0 ? -sd.mult * miss * w * dt : 0.0;
-        capped = capped || sd.r[k].capped;
-        limited = limited || sd.r[k].regen_limited;
-        bound = bound || sd.r[k].cap_bound;
-        axle_account(c, &sd.r[k], sd.mult, v, w, dt);
+    bool capped = d->beyond_adhesion, limited = false, bound = d->beyond_adhesion;
+    for (int k = 0; k < n; k++) {
+        const double miss = sd->tau[k] - sd->r[k].delivered_nm;
+        unmet += sd->tau[k] > 0.0 ? sd->mult * miss * w * dt : 0.0;
+        friction += sd->tau[k] < 0.0 ? -sd->mult * miss * w * dt : 0.0;
+        capped = capped || sd->r[k].capped;
+        limited = limited || sd->r[k].regen_limited;
+        bound = bound || sd->r[k].cap_bound;
+        axle_account(c, &sd->r[k], sd->mult, v, w, dt);
     }
     if (v > 0.0 && c->book[0].present && c->book[1].present) {
-        const bool front_on = sd.r[0].front_nm != 0.0 || (sd.n == 2 && sd.r[1].front_nm != 0.0);
-        const bool rear_on = sd.r[0].rear_nm != 0.0 || (sd.n == 2 && sd.r[1].rear_nm != 0.0);
+        const bool front_on = sd->r[0].front_nm != 0.0 || (n == 2 && sd->r[1].front_nm != 0.0);
+        const bool rear_on = sd->r[0].rear_nm != 0.0 || (n == 2 && sd->r[1].rear_nm != 0.0);
         res->single_axle_s += front_on != rear_on ? dt : 0.0;
     }
     /* the sides' sums once (the ledger's and the trace's) */
-    const double motor_w = SIDES_SUM(&sd, front_motor_w) + SIDES_SUM(&sd, rear_motor_w);
-    const double inverter_w = SIDES_SUM(&sd, front_inverter_w) + SIDES_SUM(&sd, rear_inverter_w);
-    const double gearbox_w = SIDES_SUM(&sd, front_gearbox_w) + SIDES_SUM(&sd, rear_gearbox_w);
+    const double motor_w = SIDES_SUM(sd, n, front_motor_w) + SIDES_SUM(sd, n, rear_motor_w);
+    const double inverter_w =
+        SIDES_SUM(sd, n, front_inverter_w) + SIDES_SUM(sd, n, rear_inverter_w);
+    const double gearbox_w = SIDES_SUM(sd, n, front_gearbox_w) + SIDES_SUM(sd, n, rear_gearbox_w);
     res->adhesion_limited_s += bound ? dt : 0.0;
     res->adhesion_limited_steps += bound;
     res->terminal_j += p_term * dt;
@@ -394,10 +389,10 @@ static ev_status step_apply(sim_ctx *c, step_demand *d, step_out *o, ev_err *err
     bat_state_step(cfg->bat, &c->bat, bp.current_a, dt);
     if (!o) /* no trace and no driver reads it */
         return EV_OK;
-    const double half = 0.5 * sd.mult;
-    *o = (step_out){half * (sd.r[0].front_nm + (sd.n == 2 ? sd.r[1].front_nm : 0.0)),
-                    half * (sd.r[0].rear_nm + (sd.n == 2 ? sd.r[1].rear_nm : 0.0)),
-                    sd.n == 2 ? 0.5 * (sd.r[0].r + sd.r[1].r) : sd.r[0].r,
+    const double half = 0.5 * sd->mult;
+    *o = (step_out){half * (sd->r[0].front_nm + (n == 2 ? sd->r[1].front_nm : 0.0)),
+                    half * (sd->r[0].rear_nm + (n == 2 ? sd->r[1].rear_nm : 0.0)),
+                    n == 2 ? 0.5 * (sd->r[0].r + sd->r[1].r) : sd->r[0].r,
                     motor_w,
                     inverter_w,
                     gearbox_w,
@@ -405,6 +400,39 @@ static ev_status step_apply(sim_ctx *c, step_demand *d, step_out *o, ev_err *err
                     bp.current_a,
                     force - unmet / (v * dt > 0.0 ? v * dt : 1.0)};
     return EV_OK;
+}
+
+/* A strategy's allocation of the step of demand d: its sides, and the pack's discharge limit
+ * it was held to (*p_dis) for the ledger's step_book. */
+static ev_status step_alloc(sim_ctx *c, step_demand *d, sides *sd, double *p_dis, ev_err *err)
+{
+    const sim_config *cfg = c->cfg;
+    sim_result *res = c->res;
+    const double v = d->v, a = d->a, tau = d->tau;
+    double p_chg;
+    bat_power_limits(cfg->bat, &c->bat, p_dis, &p_chg);
+    res->soc_min_reached = res->soc_min_reached || (tau > 0.0 && *p_dis <= 0.0);
+    res->soc_max_reached = res->soc_max_reached || (tau < 0.0 && p_chg <= 0.0);
+    return allocate_sides(c, d->still, v, tau, d->yaw, ev_fmax(-a, 0.0), &d->wc, &d->rows, *p_dis,
+                          p_chg, sd, err);
+}
+
+/* The ledger of a step_alloc'ed step: battery and the strategy's books (the vehicle's are
+ * vehicle_book's); what it did to *o (NULL: not wanted). */
+static ev_status step_finish(sim_ctx *c, const step_demand *d, const sides *sd, double p_dis,
+                             step_out *o, ev_err *err)
+{
+    return sd->n == 1 ? step_book(c, d, sd, 1, p_dis, o, err)
+                      : step_book(c, d, sd, 2, p_dis, o, err);
+}
+
+/* The step of demand d for one strategy: allocation, battery, the strategy's ledger. */
+static ev_status step_apply(sim_ctx *c, step_demand *d, step_out *o, ev_err *err)
+{
+    sides sd;
+    double p_dis;
+    const ev_status st = step_alloc(c, d, &sd, &p_dis, err);
+    return st != EV_OK ? st : step_finish(c, d, &sd, p_dis, o, err);
 }
 
 /* One step for one strategy alone (the forward model's: each driver reaches its own speeds). */
@@ -452,6 +480,8 @@ static ev_status run_backward(sim_ctx *c, size_t n, const cyc_trace *cyc, sim_tr
                               ev_err *err)
 {
     step_out o[SIM_STRATEGIES_MAX] = {{0}};
+    sides sd[SIM_STRATEGIES_MAX];
+    double p_dis[SIM_STRATEGIES_MAX];
     for (size_t k = 0; k + 1 < cyc->n; k++) {
         const double dt = cyc->time_s[k + 1] - cyc->time_s[k];
         step_demand d;
@@ -460,10 +490,18 @@ static ev_status run_backward(sim_ctx *c, size_t n, const cyc_trace *cyc, sim_tr
         d.rows.keep = n > 1; /* the strategies' evaluations at the step's speed share their
                                 motor halves (alloc_rows) */
         vehicle_book(&c[0], &d, c[0].res);
+        /* every strategy's allocation, then every one's battery and ledger: the strategies'
+         * batteries are independent chains from step to step (the DC link and SOC each
+         * allocation waits on), and side by side the processor overlaps them */
+        for (size_t i = 0; i < n; i++) {
+            const ev_status st = step_alloc(&c[i], &d, &sd[i], &p_dis[i], err);
+            if (st != EV_OK)
+                return st;
+        }
         for (size_t i = 0; i < n; i++) {
             sim_trace *ti = t ? t[i] : NULL;
             trace_put(ti, k, cyc->time_s[k], cyc->speed_m_s[k], &o[i], &c[i].bat);
-            const ev_status st = step_apply(&c[i], &d, ti ? &o[i] : NULL, err);
+            const ev_status st = step_finish(&c[i], &d, &sd[i], p_dis[i], ti ? &o[i] : NULL, err);
             if (st != EV_OK)
                 return st;
         }
