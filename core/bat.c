@@ -130,14 +130,18 @@ ev_status bat_current_for_power(const bat_params *p, const bat_state *s, double 
                           "%.0f W at SOC %.3f",
                           power_w, most, s->soc);
     }
-    /* The smaller root, written to avoid cancellation: I = 2P / (E + sqrt(disc)). */
-    const double i = 2.0 * power_w / (e + sqrt(disc));
+    /* The smaller root, written to avoid cancellation: I = 2P / (E + sqrt(disc)); the terminal
+     * voltage E - R0 I is then (E + sqrt(disc)) / 2 exactly (R0 I = E - V_t and
+     * V_t (E - V_t) = R0 P), found without waiting on the division: the next step's DC link
+     * waits on it. */
+    const double root = e + sqrt(disc);
+    const double i = 2.0 * power_w / root;
     double rc_loss = 0.0;
     if (p->rc_resistance_ohm > 0.0) /* the pack's RC resistor, where there is one */
         rc_loss =
             s->v_rc_v * s->v_rc_v / (p->cells_series * p->rc_resistance_ohm / p->cells_parallel);
     *out = (bat_point){
-        .current_a = i, .terminal_v = e - r0 * i, .ocv_v = ocv, .loss_w = r0 * i * i + rc_loss};
+        .current_a = i, .terminal_v = 0.5 * root, .ocv_v = ocv, .loss_w = r0 * i * i + rc_loss};
     return EV_OK;
 }
 

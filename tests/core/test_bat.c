@@ -44,6 +44,22 @@ static void current_for_50_kw_by_hand(void)
     CHECK_NEAR_REL(pt.terminal_v * pt.current_a, -30000, 1e-12);
 }
 
+/* V_t = (E + sqrt(E^2 - 4 R P)) / 2 as bat_current_for_power finds it is E - R I, and V_t I is
+ * P, from a few watts to near the pack's most, charging and discharging. */
+static void terminal_voltage_is_the_ohmic_drop_at_every_power(void)
+{
+    const bat_params p = pack();
+    const bat_state s = bat_state_at(&p, 0.5, 0.0);
+    const double e = 356.16, r = 0.0288, most = e * e / (4.0 * r); /* 1.10 MW */
+    const double powers[] = {1.0, 250.0, 5e3, 8e4, 0.5 * most, 0.99 * most, -1.0, -5e3, -1.5e5};
+    for (size_t k = 0; k < sizeof powers / sizeof powers[0]; k++) {
+        bat_point pt;
+        CHECK(bat_current_for_power(&p, &s, powers[k], &pt, NULL, NULL) == EV_OK);
+        CHECK_NEAR_REL(pt.terminal_v, e - r * pt.current_a, 1e-12);
+        CHECK_NEAR_REL(pt.terminal_v * pt.current_a, powers[k], 1e-12);
+    }
+}
+
 static void undeliverable_power_is_reported_with_the_maximum(void)
 {
     const bat_params p = pack();
@@ -176,6 +192,7 @@ static void invalid_packs_are_refused(void)
 int main(void)
 {
     current_for_50_kw_by_hand();
+    terminal_voltage_is_the_ohmic_drop_at_every_power();
     undeliverable_power_is_reported_with_the_maximum();
     power_limits_follow_current_voltage_and_soc();
     energy_bookkeeping_over_a_profile();
