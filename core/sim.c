@@ -474,34 +474,44 @@ static double yaw_at(const sim_config *cfg, size_t k)
     return cfg->yaw_moment_nm ? 0.5 * (cfg->yaw_moment_nm[k] + cfg->yaw_moment_nm[k + 1]) : 0.0;
 }
 
-/* The backward model for n strategies stepped together (c[i], traces t[i]; t may be NULL):
- * each step's demand once, then each strategy's allocation, battery and ledger. */
-static ev_status run_backward(sim_ctx *c, size_t n, const cyc_trace *cyc, sim_trace *const *t,
-                              ev_err *err)
+/* The backward model for n runs stepped together (c[i], traces t[i]; t may be NULL): the runs
+ * of one configuration (lead[i], the first of them) share each step's demand, worked out once
+ * (lead NULL: all of c[0]'s); every run's allocation of a step, then every run's battery and
+ * ledger: each run's battery is a chain from step to step (the DC link and SOC its allocation
+ * waits on), and side by side the processor overlaps them. */
+static ev_status run_backward(sim_ctx *c, size_t n, const size_t *lead, const cyc_trace *cyc,
+                              sim_trace *const *t, ev_err *err)
 {
     step_out o[SIM_STRATEGIES_MAX] = {{0}};
     sides sd[SIM_STRATEGIES_MAX];
     double p_dis[SIM_STRATEGIES_MAX];
+    step_demand d[SIM_STRATEGIES_MAX];
+    size_t lead_of[SIM_STRATEGIES_MAX], runs_of[SIM_STRATEGIES_MAX] = {0};
+    for (size_t i = 0; i < n; i++) {
+        lead_of[i] = lead ? lead[i] : 0;
+        runs_of[lead_of[i]]++;
+    }
     for (size_t k = 0; k + 1 < cyc->n; k++) {
         const double dt = cyc->time_s[k + 1] - cyc->time_s[k];
-        step_demand d;
-        demand_at(&c[0], cyc->speed_m_s[k], cyc->speed_m_s[k + 1], dt, grade_at(cyc, k),
-                  yaw_at(c[0].cfg, k), &d);
-        d.rows.keep = n > 1; /* the strategies' evaluations at the step's speed share their
-                                motor halves (alloc_rows) */
-        vehicle_book(&c[0], &d, c[0].res);
-        /* every strategy's allocation, then every one's battery and ledger: the strategies'
-         * batteries are independent chains from step to step (the DC link and SOC each
-         * allocation waits on), and side by side the processor overlaps them */
+        for (size_t g = 0; g < n; g++) {
+            if (lead_of[g] != g)
+                continue;
+            demand_at(&c[g], cyc->speed_m_s[k], cyc->speed_m_s[k + 1], dt, grade_at(cyc, k),
+                      yaw_at(c[g].cfg, k), &d[g]);
+            d[g].rows.keep = runs_of[g] > 1; /* the runs' evaluations at the step's speed share
+                                                their motor halves (alloc_rows) */
+            vehicle_book(&c[g], &d[g], c[g].res);
+        }
         for (size_t i = 0; i < n; i++) {
-            const ev_status st = step_alloc(&c[i], &d, &sd[i], &p_dis[i], err);
+            const ev_status st = step_alloc(&c[i], &d[lead_of[i]], &sd[i], &p_dis[i], err);
             if (st != EV_OK)
                 return st;
         }
         for (size_t i = 0; i < n; i++) {
             sim_trace *ti = t ? t[i] : NULL;
             trace_put(ti, k, cyc->time_s[k], cyc->speed_m_s[k], &o[i], &c[i].bat);
-            const ev_status st = step_finish(&c[i], &d, &sd[i], p_dis[i], ti ? &o[i] : NULL, err);
+            const ev_status st =
+                step_finish(&c[i], &d[lead_of[i]], &sd[i], p_dis[i], ti ? &o[i] : NULL, err);
             if (st != EV_OK)
                 return st;
         }
@@ -510,8 +520,8 @@ static ev_status run_backward(sim_ctx *c, size_t n, const cyc_trace *cyc, sim_tr
         trace_put(t ? t[i] : NULL, cyc->n - 1, cyc->time_s[cyc->n - 1], cyc->speed_m_s[cyc->n - 1],
                   &o[i], &c[i].bat);
         c[i].res->n_steps = cyc->n - 1;
-        if (i > 0) /* vehicle_book booked the first */
-            vehicle_copy(c[i].res, c[0].res);
+        if (lead_of[i] != i) /* vehicle_book booked its lead's */
+            vehicle_copy(c[i].res, c[lead_of[i]].res);
     }
     return EV_OK;
 }
@@ -670,8 +680,8 @@ ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s,
         return chk;
     sim_ctx c;
     ctx_init(&c, cfg, cyc, s, out);
-    const ev_status st =
-        cfg->forward ? run_forward(&c, cyc, traces, err) : run_backward(&c, 1, cyc, &traces, err);
+    const ev_status st = cfg->forward ? run_forward(&c, cyc, traces, err)
+                                      : run_backward(&c, 1, NULL, cyc, &traces, err);
     if (st != EV_OK)
         return st;
     ctx_finish(&c);
@@ -700,7 +710,39 @@ ev_status sim_run_strategies(const sim_config *cfg, const cyc_trace *cyc, const 
     sim_ctx c[SIM_STRATEGIES_MAX];
     for (size_t i = 0; i < n; i++)
         ctx_init(&c[i], cfg, cyc, s[i], &out[i]);
-    const ev_status st = n > 0 ? run_backward(c, n, cyc, traces, err) : EV_OK;
+    const ev_status st = n > 0 ? run_backward(c, n, NULL, cyc, traces, err) : EV_OK;
+    if (st != EV_OK)
+        return st;
+    for (size_t i = 0; i < n; i++)
+        ctx_finish(&c[i]);
+    return EV_OK;
+}
+
+ev_status sim_run_group(const sim_config *const *cfg, const alloc_strategy *s, size_t n,
+                        const cyc_trace *cyc, sim_result *out, ev_err *err)
+{
+    if (n > SIM_STRATEGIES_MAX)
+        return ev_err_set(err, EV_EINVAL, "strategies", "%zu runs, at most %d at once", n,
+                          SIM_STRATEGIES_MAX);
+    size_t lead[SIM_STRATEGIES_MAX];
+    for (size_t i = 0; i < n; i++) {
+        if (cfg[i]->forward)
+            return ev_err_set(err, EV_EINVAL, "forward",
+                              "runs stepped together take the backward model");
+        const ev_status chk = check_run(cfg[i], cyc, s[i], err);
+        if (chk != EV_OK)
+            return chk;
+        lead[i] = i;
+        for (size_t j = 0; j < i; j++)
+            if (cfg[j] == cfg[i]) {
+                lead[i] = j;
+                break;
+            }
+    }
+    sim_ctx c[SIM_STRATEGIES_MAX];
+    for (size_t i = 0; i < n; i++)
+        ctx_init(&c[i], cfg[i], cyc, s[i], &out[i]);
+    const ev_status st = n > 0 ? run_backward(c, n, lead, cyc, NULL, err) : EV_OK;
     if (st != EV_OK)
         return st;
     for (size_t i = 0; i < n; i++)

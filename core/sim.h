@@ -103,4 +103,12 @@ ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s,
 ev_status sim_run_strategies(const sim_config *cfg, const cyc_trace *cyc, const alloc_strategy *s,
                              size_t n, sim_result *out, sim_trace *const *traces, ev_err *err);
 
+/* n runs (n <= SIM_STRATEGIES_MAX) over one cycle stepped together, run i of cfg[i] with
+ * strategy s[i] into out[i], each result the one sim_run gives (backward model only, no
+ * traces). Runs given the same cfg pointer share each step's demand as in sim_run_strategies;
+ * runs of different configurations (a batch's specs) share nothing, but side by side the
+ * processor overlaps their steps. The first error stops them all. */
+ev_status sim_run_group(const sim_config *const *cfg, const alloc_strategy *s, size_t n,
+                        const cyc_trace *cyc, sim_result *out, ev_err *err);
+
 #endif

@@ -465,6 +465,27 @@ cJSON *api_savings_json(const api_spec *s, const sim_result res[ALLOC_STRATEGY_C
     return o;
 }
 
+/* What an answer carries beside its results (savings, cycle, maps, spec...), into out; frees
+ * the setup. */
+static void answer_finish(cJSON *out, const api_spec *s, sim_setup *st,
+                          const sim_result res[ALLOC_STRATEGY_COUNT], const char *key)
+{
+    api_put(out, "savings_pct", api_savings_json(s, res));
+    api_put(out, "cycle", api_cycle_json(&st->cycle, false));
+    char own_key[65];
+    if (!key)
+        api_map_key(s, own_key);
+    cJSON *maps = cJSON_AddObjectToObject(out, "maps");
+    cJSON_AddStringToObject(maps, "key", key ? key : own_key);
+    cJSON_AddBoolToObject(out, "single_axle", !st->va->dt[0] || !st->va->dt[1]);
+    cJSON_AddStringToObject(out, "primary_axle", api_axle_name(st->vehicle.primary));
+    cJSON_AddStringToObject(out, "model", s->options.model == 1 ? "forward" : "quasi-static");
+    cJSON_AddStringToObject(out, "model_version", EVTORQUE_MODEL_VERSION);
+    cJSON_AddStringToObject(out, "version", EVTORQUE_VERSION);
+    api_put(out, "spec", api_spec_resolved(s, st->vehicle.primary));
+    setup_free(st);
+}
+
 /* key: the map key of models (NULL: none given, worked out here). */
 static cJSON *simulate(const api_spec *s, const api_alloc *models, const alloc_map *map,
                        const char *key, api_error *err)
@@ -481,21 +502,65 @@ static cJSON *simulate(const api_spec *s, const api_alloc *models, const alloc_m
         setup_free(&st);
         return NULL;
     }
-    api_put(out, "savings_pct", api_savings_json(s, res));
-    api_put(out, "cycle", api_cycle_json(&st.cycle, false));
-    char own_key[65];
-    if (!key)
-        api_map_key(s, own_key);
-    cJSON *maps = cJSON_AddObjectToObject(out, "maps");
-    cJSON_AddStringToObject(maps, "key", key ? key : own_key);
-    cJSON_AddBoolToObject(out, "single_axle", !st.va->dt[0] || !st.va->dt[1]);
-    cJSON_AddStringToObject(out, "primary_axle", api_axle_name(st.vehicle.primary));
-    cJSON_AddStringToObject(out, "model", s->options.model == 1 ? "forward" : "quasi-static");
-    cJSON_AddStringToObject(out, "model_version", EVTORQUE_MODEL_VERSION);
-    cJSON_AddStringToObject(out, "version", EVTORQUE_VERSION);
-    api_put(out, "spec", api_spec_resolved(s, st.vehicle.primary));
-    setup_free(&st);
+    answer_finish(out, s, &st, res, key);
     return out;
+}
+
+/* The same cycle samples (a builtin cycle's are one array; a spec's own are compared). */
+static bool same_cycle(const cyc_trace *a, const cyc_trace *b)
+{
+    const size_t bytes = a->n * sizeof(double);
+    return a->n == b->n && (a->grade_rad == NULL) == (b->grade_rad == NULL) &&
+           (a->time_s == b->time_s || !memcmp(a->time_s, b->time_s, bytes)) &&
+           (a->speed_m_s == b->speed_m_s || !memcmp(a->speed_m_s, b->speed_m_s, bytes)) &&
+           (a->grade_rad == b->grade_rad || !memcmp(a->grade_rad, b->grade_rad, bytes));
+}
+
+int api_simulate_group(const api_spec *const *s, const api_models *const *m, size_t n, cJSON **out)
+{
+    sim_setup st[API_SIM_GROUP_MAX];
+    sim_config cfg[API_SIM_GROUP_MAX];
+    const sim_config *cfgs[SIM_STRATEGIES_MAX];
+    alloc_strategy k[SIM_STRATEGIES_MAX];
+    size_t runs = 0, ready = 0;
+    bool ok = n >= 2 && n <= API_SIM_GROUP_MAX;
+    for (size_t i = 0; ok && i < n; i++) {
+        api_error e = {0};
+        ok = !s[i]->options.traces && s[i]->options.model != 1 &&
+             runs + s[i]->strategies.n <= SIM_STRATEGIES_MAX &&
+             (m[i]->map || !api_spec_needs_map(s[i])) &&
+             setup(s[i], &m[i]->alloc, m[i]->map, &st[i], &e) == 0;
+        if (!ok)
+            break;
+        ready++;
+        cfg[i] = run_config(s[i], &st[i]);
+        ok = same_cycle(&st[i].cycle, &st[0].cycle) &&
+             check_steps(s[i], sim_step_count(&cfg[i], &st[i].cycle) + 1, &e) == 0;
+        for (size_t j = 0; ok && j < s[i]->strategies.n; j++, runs++) {
+            cfgs[runs] = &cfg[i];
+            k[runs] = s[i]->strategies.v[j];
+        }
+    }
+    sim_result r[SIM_STRATEGIES_MAX];
+    ok = ok && sim_run_group(cfgs, k, runs, &st[0].cycle, r, NULL) == EV_OK;
+    for (size_t i = 0, run = 0; i < ready; i++) {
+        if (!ok) {
+            setup_free(&st[i]);
+            continue;
+        }
+        out[i] = cJSON_CreateObject();
+        cJSON *results = cJSON_AddObjectToObject(out[i], "results");
+        sim_result res[ALLOC_STRATEGY_COUNT];
+        edges_kept kept[2] = {{0}}; /* each axle's histogram edges, printed once */
+        for (size_t j = 0; j < s[i]->strategies.n; j++, run++) {
+            const alloc_strategy kj = s[i]->strategies.v[j];
+            api_put(results, alloc_strategy_name(kj), result_json(s[i], &st[i], &r[run], kept));
+            res[kj] = r[run];
+        }
+        edges_kept_free(kept);
+        answer_finish(out[i], s[i], &st[i], res, m[i]->key);
+    }
+    return ok ? 0 : -1;
 }
 
 cJSON *api_simulate_run(const api_spec *s, api_error *err)

@@ -22,6 +22,14 @@ cJSON *api_simulate_run(const api_spec *s, api_error *err);
  * shared read-only by any number of threads); m->map may be NULL if no strategy needs it. */
 cJSON *api_simulate_with(const api_spec *s, const api_models *m, api_error *err);
 
+/* Up to API_SIM_GROUP_MAX specs of one cycle simulated with their strategies stepped together
+ * (sim_run_group: their steps overlap in the processor), out[i] the answer
+ * api_simulate_with(s[i], m[i]) gives. 0; -1 with nothing in out when they cannot be run so
+ * (traces, the forward model, different cycles, more than SIM_STRATEGIES_MAX strategies in
+ * all) or any of them fails: api_simulate_with then gives each its own answer or error. */
+#define API_SIM_GROUP_MAX 2
+int api_simulate_group(const api_spec *const *s, const api_models *const *m, size_t n, cJSON **out);
+
 /* The core results of every strategy of the spec, without traces: out[k] for each k in
  * s->strategies, and the battery's usable energy (J). The models and maps come from cache when
  * one is given (the spec must then be decoded, its normalised form its own: the key is made

@@ -43,6 +43,7 @@ typedef struct batch {
     FILE *out;
     double t_start;
     api_cache *cache; /* built models shared by specs with the same drivetrains */
+    size_t group;     /* items a worker takes at once (run_group) */
 } batch;
 
 static double now_s(void)
@@ -122,31 +123,48 @@ static char *csv_rows(size_t index, const char *source, const char *name, const 
     return out;
 }
 
-static void run_item(batch *b, size_t i)
-{
-    batch_item *it = &b->items[i];
-    api_error err = {0};
+/* An item's spec and models while its group runs (run_group). */
+typedef struct item_run {
     api_spec spec;
-    cJSON *result = NULL;
-    int status = 0;
-    char name[128] = "";
-    if (api_spec_parse(it->text, it->len, &spec, &err) == 0) {
-        const char *nm =
-            cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(spec.normalized, "name"));
-        snprintf(name, sizeof name, "%s", nm ? nm : "");
-        api_models m;
-        if (api_cache_get(b->cache, &spec, api_spec_needs_map(&spec), &m, NULL, &err) == 0) {
-            result = api_json_checked(api_simulate_with(&spec, &m, &err), &err);
-            api_cache_release(b->cache, &m);
-        }
-        api_spec_free(&spec);
-    }
-    if (!result)
-        status = api_error_exit_code(&err);
+    api_models m;
+    bool parsed, modelled;
+    api_error err;
+    cJSON *result;
+    char name[128];
+} item_run;
+
+static void item_prepare(batch *b, const batch_item *it, item_run *r)
+{
+    r->err = (api_error){0};
+    r->result = NULL;
+    r->name[0] = '\0';
+    r->modelled = false;
+    r->parsed = api_spec_parse(it->text, it->len, &r->spec, &r->err) == 0;
+    if (!r->parsed)
+        return;
+    const char *nm =
+        cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(r->spec.normalized, "name"));
+    snprintf(r->name, sizeof r->name, "%s", nm ? nm : "");
+    r->modelled =
+        api_cache_get(b->cache, &r->spec, api_spec_needs_map(&r->spec), &r->m, NULL, &r->err) == 0;
+}
+
+/* The item's answer (simulated alone unless its group gave it one), written out, the item
+ * marked done. */
+static void item_finish(batch *b, batch_item *it, item_run *r)
+{
+    if (r->modelled && !r->result)
+        r->result = api_json_checked(api_simulate_with(&r->spec, &r->m, &r->err), &r->err);
+    if (r->modelled)
+        api_cache_release(b->cache, &r->m);
+    if (r->parsed)
+        api_spec_free(&r->spec);
+    cJSON *result = r->result;
+    const int status = result ? 0 : api_error_exit_code(&r->err);
     if (b->csv) {
-        it->output = csv_rows(it->index, it->source, name, result, result ? NULL : &err);
+        it->output = csv_rows(it->index, it->source, r->name, result, result ? NULL : &r->err);
     } else {
-        cJSON *line = result ? result : api_error_to_json(&err);
+        cJSON *line = result ? result : api_error_to_json(&r->err);
         cJSON_AddNumberToObject(line, "index", (double)it->index);
         cJSON_AddStringToObject(line, "source", it->source);
         it->output = api_json_print(line);
@@ -163,9 +181,49 @@ static void run_item(batch *b, size_t i)
     pthread_mutex_unlock(&b->lock);
 }
 
-static void run_item_cb(void *ctx, size_t i)
+/* Group g: b->group (up to API_SIM_GROUP_MAX) consecutive items, simulated together where they can
+ * be (api_simulate_group: the same answers, their steps overlapped), else one by one. */
+static void run_group(batch *b, size_t g)
 {
-    run_item(ctx, i);
+    const size_t i0 = g * b->group;
+    const size_t n = b->n - i0 < b->group ? b->n - i0 : b->group;
+    item_run *r = calloc(n, sizeof *r), one;
+    if (!r) { /* one at a time, then */
+        for (size_t i = 0; i < n; i++) {
+            item_prepare(b, &b->items[i0 + i], &one);
+            item_finish(b, &b->items[i0 + i], &one);
+        }
+        return;
+    }
+    const api_spec *s[API_SIM_GROUP_MAX];
+    const api_models *m[API_SIM_GROUP_MAX];
+    size_t at[API_SIM_GROUP_MAX], k = 0;
+    for (size_t i = 0; i < n; i++) {
+        item_prepare(b, &b->items[i0 + i], &r[i]);
+        if (r[i].modelled) {
+            s[k] = &r[i].spec;
+            m[k] = &r[i].m;
+            at[k++] = i;
+        }
+    }
+    cJSON *out[API_SIM_GROUP_MAX];
+    if (k >= 2 && api_simulate_group(s, m, k, out) == 0) {
+        const bool intact = api_json_intact(); /* else each is built again alone */
+        for (size_t j = 0; j < k; j++) {
+            if (intact)
+                r[at[j]].result = out[j];
+            else
+                cJSON_Delete(out[j]);
+        }
+    }
+    for (size_t i = 0; i < n; i++)
+        item_finish(b, &b->items[i0 + i], &r[i]);
+    free(r);
+}
+
+static void run_group_cb(void *ctx, size_t g)
+{
+    run_group(ctx, g);
 }
 
 /* Write finished items in input order; report progress. Called by the main thread. */
@@ -440,7 +498,11 @@ int cli_batch(int argc, char **argv)
     }
     b.t_start = now_s();
     api_work w;
-    const int started = api_work_start(&w, b.n, (int)jobs, run_item_cb, &b);
+    /* groups of up to API_SIM_GROUP_MAX specs, as many groups as threads at least */
+    const size_t per = b.n / (jobs > 0 ? (size_t)jobs : 1);
+    b.group = per < 1 ? 1 : per > API_SIM_GROUP_MAX ? API_SIM_GROUP_MAX : per;
+    const size_t groups = (b.n + b.group - 1) / b.group;
+    const int started = api_work_start(&w, groups, (int)jobs, run_group_cb, &b);
     if (started == 0)
         api_work_join(&w); /* no thread: every item runs here, then is written */
     writer(&b, isatty(STDERR_FILENO));

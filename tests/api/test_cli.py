@@ -468,6 +468,58 @@ def test_batch():
           "--out naming a file of the input directory is refused")
 
 
+# a batch steps consecutive specs of one cycle together (api_simulate_group); every line is what
+# the spec gives alone, whatever its neighbours: other masses, two strategies, a bad spec, traces,
+# the forward model, another cycle, a spec's own cycle with the same samples, --jobs 1 and 2
+def test_batch_lines_equal_each_spec_alone():
+    d = tempfile.mkdtemp()
+    base = {"preset": "quad-suv", "cycle": "us06", "strategies": ["ED"]}
+    specs = []
+    for i in range(11):
+        sp = json.loads(json.dumps(base))
+        sp["vehicle"] = {"mass_kg": 2000 + 37 * i}
+        if i == 2:
+            sp["strategies"] = ["ED", "SA", "ICA"]
+        if i == 4:
+            sp["vehicle"]["mass_kg"] = -5  # refused: its neighbours still run together
+        if i == 5:
+            sp["options"] = {"traces": True}
+        if i == 6:
+            sp["options"] = {"model": "forward"}
+        if i == 8:
+            sp["cycle"] = "udds"
+        if i == 9:
+            sp["cycle"] = {"name": "mine", "time_s": [0, 10, 30, 40, 60], "speed_kmh": [0, 50, 50, 20, 0]}
+        if i == 10:
+            sp["cycle"] = {"name": "mine too", "time_s": [0, 10, 30, 40, 60], "speed_kmh": [0, 50, 50, 20, 0]}
+        specs.append(sp)
+    jl = os.path.join(d, "in.jsonl")
+    with open(jl, "w") as f:
+        for sp in specs:
+            f.write(json.dumps(sp) + "\n")
+
+    def lines(path, jobs):
+        o = os.path.join(d, "out.jsonl")
+        subprocess.run([EVT, "batch", path, "--jobs", jobs, "--out", o], capture_output=True, text=True, timeout=300)
+        out = [json.loads(l) for l in open(o) if l.strip()]
+        for l in out:
+            l.pop("index"), l.pop("source")
+        return out
+
+    alone = []
+    for i, sp in enumerate(specs):
+        one = os.path.join(d, "one%d.jsonl" % i)
+        with open(one, "w") as f:
+            f.write(json.dumps(sp) + "\n")
+        alone += lines(one, "1")
+    check(["error" in l for l in alone] == [i == 4 for i in range(11)], "only the bad spec fails alone")
+    check(alone[9]["cycle"]["name"] == "mine" and alone[10]["cycle"]["name"] == "mine too", "each its own cycle")
+    for jobs in ("1", "2"):
+        got = lines(jl, jobs)
+        same = [i for i in range(11) if got[i] == alone[i]]
+        check(same == list(range(11)), "--jobs %s: every line is the spec's alone (equal: %s)" % (jobs, same))
+
+
 # size: the design meets every requirement when checked again, the binding one with equality;
 # the mass fixed point does not depend on where it starts; an impossible requirement is named
 def test_size():

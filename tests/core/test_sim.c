@@ -445,6 +445,36 @@ static void strategies_stepped_together_give_what_each_gives_alone(void)
     car_free(&c);
 }
 
+/* Runs of different cars stepped together (sim_run_group: a batch's specs) give bit for bit
+ * what each gives alone: two masses and a smaller motor, one car with two strategies (those
+ * share their demand), one near an empty pack; the forward model is refused. */
+static void runs_of_different_cars_stepped_together_give_what_each_gives_alone(void)
+{
+    car a, b, m;
+    car_init(&a, 200, 80000);
+    car_init(&b, 200, 80000);
+    car_init(&m, 150, 60000);
+    b.veh.mass_kg += 350.0;
+    m.cfg.soc_initial = 0.06; /* soc_min 0.05: the limits bind */
+    const cyc_trace *u = cyc_builtin_find("us06");
+    const sim_config *cfg[] = {&a.cfg, &b.cfg, &a.cfg, &m.cfg};
+    const alloc_strategy s[] = {ALLOC_ED, ALLOC_ICA, ALLOC_ICA, ALLOC_CA};
+    enum { N = sizeof s / sizeof s[0] };
+    sim_result alone[N], together[N];
+    for (int i = 0; i < N; i++)
+        CHECK(sim_run(cfg[i], u, s[i], &alone[i], NULL, NULL) == EV_OK);
+    CHECK(sim_run_group(cfg, s, N, u, together, NULL) == EV_OK);
+    for (int i = 0; i < N; i++)
+        CHECK(memcmp(&alone[i], &together[i], sizeof alone[i]) == 0);
+    CHECK(alone[3].soc_min_reached && alone[1].terminal_j > alone[2].terminal_j);
+    b.cfg.forward = true;
+    ev_err e;
+    CHECK(sim_run_group(cfg, s, N, u, together, &e) == EV_EINVAL && !strcmp(e.field, "forward"));
+    car_free(&a);
+    car_free(&b);
+    car_free(&m);
+}
+
 /* A drivetrain whose loss is k T^2 at its wheel (ideal inverter, lossless gearbox), no idle. */
 static dt_model *quad_dt(double k)
 {
@@ -556,6 +586,7 @@ static void no_wheel_exceeds_adhesion_and_regen_keeps_to_r13h(void)
 int main(void)
 {
     strategies_stepped_together_give_what_each_gives_alone();
+    runs_of_different_cars_stepped_together_give_what_each_gives_alone();
     a_yaw_moment_costs_energy_and_keeps_the_ledger_closed();
     forward_model_reports_the_speed_error_of_an_underpowered_car();
     road_energy_matches_a_closed_form_sum_over_the_steps();
