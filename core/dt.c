@@ -141,6 +141,20 @@ static ev_status inverter_loss(const dt_model *d, const mot_point *mp, double ac
     return inv_loss_eval(&d->spec.inverter, &pt, loss_w, err);
 }
 
+/* What of the inverter's loss at the motor half p (in mode, at row) the DC link does not
+ * reach (inv_prepare), into p->inv; nothing where the inverter is not active. */
+static ev_status prepare_inverter(const dt_row *row, dt_mode mode, dt_point *p, ev_err *err)
+{
+    const mot_point *mp = &p->motor;
+    if (!mp->inverter_active)
+        return EV_OK;
+    /* the inverter's AC side: idle, the motor's copper loss alone (no torque) */
+    const double ac_w =
+        mode == DT_IDLE ? mp->copper_w : p->motor_torque_nm * row->motor.w + p->motor_w;
+    return inv_prepare(&row->d->spec.inverter, mp->current_peak_a,
+                       ev_fmax(ev_fmin(mp->power_factor, 1.0), -1.0), ac_w, &p->inv, err);
+}
+
 /* The motor half of an idle evaluation: the gearbox's spin and the idle motor. */
 static ev_status eval_idle_motor(const dt_row *row, dt_point *out, ev_err *err)
 {
@@ -157,7 +171,7 @@ static ev_status eval_idle_motor(const dt_row *row, dt_point *out, ev_err *err)
         p.motor_w = p.motor.loss_w;
     } /* else the motor stands still: no motor loss, and its inverter is not active */
     *out = p;
-    return EV_OK;
+    return prepare_inverter(row, DT_IDLE, out, err);
 }
 
 ev_status dt_eval(const dt_model *d, double speed_m_s, double wheel_torque_nm, dt_mode mode,
@@ -231,19 +245,25 @@ static inline ev_status motor_part(const dt_row *row, double wheel_torque_nm, dt
     if (st != EV_OK)
         return st;
     p->motor_w = p->motor.loss_w;
-    return EV_OK;
+    return prepare_inverter(row, mode, p, err);
 }
 
 static inline ev_status dc_part(const dt_row *row, double wheel_torque_nm, dt_mode mode,
                                 double dc_voltage_v, const dt_point *half, dt_dc *out, ev_err *err)
 {
-    /* the inverter's AC side: idle, the motor's copper loss alone (no torque) */
-    const double ac_w = mode == DT_IDLE ? half->motor.copper_w
-                                        : half->motor_torque_nm * row->motor.w + half->motor_w;
-    const ev_status st =
-        inverter_loss(row->d, &half->motor, ac_w, dc_voltage_v, &out->inverter_w, err);
-    if (st != EV_OK)
-        return st;
+    /* the inverter at this DC link, from what the motor half prepared of it: the motor's phase
+     * voltage is what it is, so the modulation index scales with the model's voltage over the
+     * link's (dc_voltage_v <= 0: the model's own) */
+    out->inverter_w = 0.0;
+    if (half->motor.inverter_active) {
+        const double v_model = row->d->spec.motor.dc_voltage_v;
+        const double v = dc_voltage_v > 0.0 ? dc_voltage_v : v_model;
+        const ev_status st = inv_prepared_loss(
+            &half->inv, ev_fmin(half->motor.modulation_index * (v_model / v), 1.2), v,
+            &out->inverter_w, err);
+        if (st != EV_OK)
+            return st;
+    }
     out->loss_w = half->motor_w + out->inverter_w + half->gearbox_w;
     out->power_elec_w =
         mode == DT_IDLE ? out->loss_w : wheel_torque_nm * row->wheel_speed_rad_s + out->loss_w;

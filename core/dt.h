@@ -36,7 +36,8 @@ typedef struct dt_point {
     double loss_w;       /* motor + inverter + gearbox */
     double motor_w, inverter_w, gearbox_w;
     double motor_speed_rad_s, motor_torque_nm;
-    mot_point motor; /* the motor's operating point (active: its loss not split, mot_eval_drive) */
+    mot_point motor;  /* the motor's operating point (active: its loss not split, mot_eval_drive) */
+    inv_prepared inv; /* its inverter's loss but for the DC link (where motor.inverter_active) */
 } dt_point;
 
 /* Ownership: returns a malloc'd model; free with dt_model_free(). NULL with err on bad input. */

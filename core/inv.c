@@ -29,49 +29,64 @@ ev_status inv_params_validate(const inv_params *p, ev_err *err)
     return EV_OK;
 }
 
-/* Conduction and switching loss of the six switch positions of a bridge. */
-static double bridge_loss_w(const inv_params *p, const inv_point *pt)
+ev_status inv_prepare(const inv_params *p, double current_peak_a, double power_factor,
+                      double ac_power_w, inv_prepared *out, ev_err *err)
 {
-    /* the constant divisors as reciprocals and the parameters' quotient apart from the point's
-     * values: no division waits on the operating point */
-    const double i = pt->current_peak_a, mc = pt->modulation_index * pt->power_factor;
-    const double mc3 = mc * (1.0 / (3.0 * EV_PI));
-    const double t =
-        p->v_ce0_v * i * (1.0 / (2.0 * EV_PI) + mc * 0.125) + p->r_ce_ohm * i * i * (0.125 + mc3);
-    const double d =
-        p->v_f0_v * i * (1.0 / (2.0 * EV_PI) - mc * 0.125) + p->r_f_ohm * i * i * (0.125 - mc3);
-    const double k_sw =
-        p->switching_frequency_hz * (p->e_on_off_j + p->e_rr_j) / (EV_PI * p->i_ref_a * p->v_ref_v);
-    const double sw = k_sw * i * pt->dc_voltage_v;
-    return 6.0 * (ev_fmax(t, 0.0) + ev_fmax(d, 0.0) + sw);
+    if (!(current_peak_a >= 0.0 && isfinite(current_peak_a)))
+        return ev_err_set(err, EV_ERANGE, "current_peak_a", "current_peak_a %g must be >= 0",
+                          current_peak_a);
+    if (!(fabs(power_factor) <= 1.0))
+        return ev_err_set(err, EV_ERANGE, "modulation_index", "power factor %g out of range",
+                          power_factor);
+    *out = (inv_prepared){.fixed_w = p->standby_w};
+    switch (p->model) {
+    case INV_IDEAL:
+        out->fixed_w = 0.0;
+        return EV_OK;
+    case INV_CONSTANT: {
+        const double pa = fabs(ac_power_w);
+        out->fixed_w +=
+            ac_power_w >= 0.0 ? pa * (1.0 / p->efficiency - 1.0) : pa * (1.0 - p->efficiency);
+        return EV_OK;
+    }
+    case INV_IGBT:
+    case INV_SIC: {
+        /* the constant divisors as reciprocals: P_cond,T = t0 + t1 m and P_cond,D = d0 - d1 m
+         * (inv.h) with the power factor in t1 and d1; the switching loss per DC volt */
+        const double i = current_peak_a, i2 = i * i;
+        const double c0 = 1.0 / (2.0 * EV_PI), c1 = 1.0 / (3.0 * EV_PI);
+        out->t0 = p->v_ce0_v * i * c0 + p->r_ce_ohm * i2 * 0.125;
+        out->t1 = power_factor * (p->v_ce0_v * i * 0.125 + p->r_ce_ohm * i2 * c1);
+        out->d0 = p->v_f0_v * i * c0 + p->r_f_ohm * i2 * 0.125;
+        out->d1 = power_factor * (p->v_f0_v * i * 0.125 + p->r_f_ohm * i2 * c1);
+        out->k_v = p->switching_frequency_hz * (p->e_on_off_j + p->e_rr_j) /
+                   (EV_PI * p->i_ref_a * p->v_ref_v) * i;
+        return EV_OK;
+    }
+    }
+    return ev_err_set(err, EV_EINVAL, "model", "unknown inverter model %d", (int)p->model);
+}
+
+ev_status inv_prepared_loss(const inv_prepared *q, double modulation_index, double dc_voltage_v,
+                            double *loss_w_out, ev_err *err)
+{
+    if (!(modulation_index >= 0.0 && modulation_index <= 1.2 && dc_voltage_v > 0.0))
+        return ev_err_set(err, EV_ERANGE, "modulation_index",
+                          "modulation index %g or DC voltage %g V out of range", modulation_index,
+                          dc_voltage_v);
+    const double m = modulation_index;
+    *loss_w_out = 6.0 * (ev_max(q->t0 + q->t1 * m, 0.0) + ev_max(q->d0 - q->d1 * m, 0.0) +
+                         q->k_v * dc_voltage_v) +
+                  q->fixed_w;
+    return EV_OK;
 }
 
 ev_status inv_loss_eval(const inv_params *p, const inv_point *pt, double *loss_w_out, ev_err *err)
 {
-    if (!(pt->current_peak_a >= 0.0 && isfinite(pt->current_peak_a)))
-        return ev_err_set(err, EV_ERANGE, "current_peak_a", "current_peak_a %g must be >= 0",
-                          pt->current_peak_a);
-    if (!(pt->modulation_index >= 0.0 && pt->modulation_index <= 1.2 &&
-          fabs(pt->power_factor) <= 1.0 && pt->dc_voltage_v > 0.0))
-        return ev_err_set(err, EV_ERANGE, "modulation_index",
-                          "modulation index %g, power "
-                          "factor %g or DC voltage %g V out of range",
-                          pt->modulation_index, pt->power_factor, pt->dc_voltage_v);
-    switch (p->model) {
-    case INV_IDEAL:
-        *loss_w_out = 0.0;
-        return EV_OK;
-    case INV_CONSTANT: {
-        const double pa = fabs(pt->ac_power_w);
-        const double conv =
-            pt->ac_power_w >= 0.0 ? pa * (1.0 / p->efficiency - 1.0) : pa * (1.0 - p->efficiency);
-        *loss_w_out = conv + p->standby_w;
-        return EV_OK;
-    }
-    case INV_IGBT:
-    case INV_SIC:
-        *loss_w_out = bridge_loss_w(p, pt) + p->standby_w;
-        return EV_OK;
-    }
-    return ev_err_set(err, EV_EINVAL, "model", "unknown inverter model %d", (int)p->model);
+    inv_prepared q;
+    const ev_status st =
+        inv_prepare(p, pt->current_peak_a, pt->power_factor, pt->ac_power_w, &q, err);
+    return st != EV_OK
+               ? st
+               : inv_prepared_loss(&q, pt->modulation_index, pt->dc_voltage_v, loss_w_out, err);
 }

@@ -42,4 +42,19 @@ ev_status inv_params_validate(const inv_params *p, ev_err *err);
 /* Loss of the active inverter at pt, W (>= 0), standby included. */
 ev_status inv_loss_eval(const inv_params *p, const inv_point *pt, double *loss_w_out, ev_err *err);
 
+/* The same loss in two parts, for an operating point met at several DC links (the strategies
+ * of a simulation step, each with its own battery): what the point's current and power factor
+ * (and, constant-efficiency, AC power) fix, worked out once, and then at a modulation index and
+ * DC link
+ *   loss = 6 (max(t0 + t1 m, 0) + max(d0 - d1 m, 0) + k_v V_dc) + fixed_w
+ * (t1 and d1 with cos(phi) in them; fixed_w the standby, or the constant-efficiency loss). */
+typedef struct inv_prepared {
+    double t0, t1, d0, d1, k_v, fixed_w;
+} inv_prepared;
+
+ev_status inv_prepare(const inv_params *p, double current_peak_a, double power_factor,
+                      double ac_power_w, inv_prepared *out, ev_err *err);
+ev_status inv_prepared_loss(const inv_prepared *q, double modulation_index, double dc_voltage_v,
+                            double *loss_w_out, ev_err *err);
+
 #endif

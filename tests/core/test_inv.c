@@ -21,6 +21,28 @@ static void igbt_motoring_point_by_hand(void)
     CHECK_NEAR_REL(loss, 1241.2228615995796, 1e-12);
 }
 
+/* The loss in two parts (inv_prepare once at I = 300 A, cos(phi) = 0.85, then
+ * inv_prepared_loss at several modulation indices and DC links) is the formula's at each: by
+ * hand as above, m = 0.9 at 400 V 1241.2229 W, m = 0.6 at 320 V 1121.8073 W, m = 1.2 at
+ * 280 V 1055.0610 W; a DC link of 0 V or a modulation index past 1.2 is refused. */
+static void prepared_once_then_each_dc_link_by_hand(void)
+{
+    inv_prepared q;
+    CHECK(inv_prepare(&igbt, 300, 0.85, 0, &q, NULL) == EV_OK);
+    const double m[] = {0.9, 0.6, 1.2}, v[] = {400, 320, 280};
+    const double want[] = {1241.2228615995796, 1121.8072805498366, 1055.0609519128832};
+    for (int k = 0; k < 3; k++) {
+        double loss;
+        CHECK(inv_prepared_loss(&q, m[k], v[k], &loss, NULL) == EV_OK);
+        CHECK_NEAR_REL(loss, want[k], 1e-12);
+    }
+    double loss;
+    CHECK(inv_prepared_loss(&q, 0.9, 0.0, &loss, NULL) == EV_ERANGE);
+    CHECK(inv_prepared_loss(&q, 1.25, 400, &loss, NULL) == EV_ERANGE);
+    CHECK(inv_prepare(&igbt, -1, 0.85, 0, &q, NULL) == EV_ERANGE);
+    CHECK(inv_prepare(&igbt, 300, 1.5, 0, &q, NULL) == EV_ERANGE);
+}
+
 static void generating_moves_conduction_to_the_diodes(void)
 {
     const inv_point pt = {300, 0.9, -0.85, 400, 0};
@@ -82,6 +104,7 @@ static void bad_points_and_parameters_are_refused(void)
 int main(void)
 {
     igbt_motoring_point_by_hand();
+    prepared_once_then_each_dc_link_by_hand();
     generating_moves_conduction_to_the_diodes();
     switching_loss_scales_with_dc_voltage();
     sic_conduction_is_r_i_squared_over_four_per_position();
