@@ -688,6 +688,23 @@ ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s,
     return EV_OK;
 }
 
+/* Runs i of cfg[i] with strategy s[i] stepped together by the backward model (lead: as
+ * run_backward's), into out[i], with traces[i] (traces may be NULL). */
+static ev_status run_stepped(const sim_config *const *cfg, const alloc_strategy *s, size_t n,
+                             const size_t *lead, const cyc_trace *cyc, sim_result *out,
+                             sim_trace *const *traces, ev_err *err)
+{
+    sim_ctx c[SIM_STRATEGIES_MAX];
+    for (size_t i = 0; i < n; i++)
+        ctx_init(&c[i], cfg[i], cyc, s[i], &out[i]);
+    const ev_status st = n > 0 ? run_backward(c, n, lead, cyc, traces, err) : EV_OK;
+    if (st != EV_OK)
+        return st;
+    for (size_t i = 0; i < n; i++)
+        ctx_finish(&c[i]);
+    return EV_OK;
+}
+
 ev_status sim_run_strategies(const sim_config *cfg, const cyc_trace *cyc, const alloc_strategy *s,
                              size_t n, sim_result *out, sim_trace *const *traces, ev_err *err)
 {
@@ -707,15 +724,10 @@ ev_status sim_run_strategies(const sim_config *cfg, const cyc_trace *cyc, const 
         }
         return EV_OK;
     }
-    sim_ctx c[SIM_STRATEGIES_MAX];
+    const sim_config *cfgs[SIM_STRATEGIES_MAX];
     for (size_t i = 0; i < n; i++)
-        ctx_init(&c[i], cfg, cyc, s[i], &out[i]);
-    const ev_status st = n > 0 ? run_backward(c, n, NULL, cyc, traces, err) : EV_OK;
-    if (st != EV_OK)
-        return st;
-    for (size_t i = 0; i < n; i++)
-        ctx_finish(&c[i]);
-    return EV_OK;
+        cfgs[i] = cfg;
+    return run_stepped(cfgs, s, n, NULL, cyc, out, traces, err);
 }
 
 ev_status sim_run_group(const sim_config *const *cfg, const alloc_strategy *s, size_t n,
@@ -739,13 +751,5 @@ ev_status sim_run_group(const sim_config *const *cfg, const alloc_strategy *s, s
                 break;
             }
     }
-    sim_ctx c[SIM_STRATEGIES_MAX];
-    for (size_t i = 0; i < n; i++)
-        ctx_init(&c[i], cfg[i], cyc, s[i], &out[i]);
-    const ev_status st = n > 0 ? run_backward(c, n, lead, cyc, NULL, err) : EV_OK;
-    if (st != EV_OK)
-        return st;
-    for (size_t i = 0; i < n; i++)
-        ctx_finish(&c[i]);
-    return EV_OK;
+    return run_stepped(cfg, s, n, lead, cyc, out, NULL, err);
 }
