@@ -563,6 +563,35 @@ int api_simulate_group(const api_spec *const *s, const api_models *const *m, siz
     return ok ? 0 : -1;
 }
 
+void api_simulate_some(const api_spec *const *s, const api_models *const *m, size_t n, cJSON **out,
+                       api_error *err)
+{
+    const api_spec *gs[API_SIM_GROUP_MAX] = {0};
+    const api_models *gm[API_SIM_GROUP_MAX] = {0};
+    cJSON *go[API_SIM_GROUP_MAX] = {0};
+    size_t at[API_SIM_GROUP_MAX] = {0}, k = 0;
+    for (size_t i = 0; i < n; i++) {
+        out[i] = NULL;
+        if (s[i] && k < API_SIM_GROUP_MAX) {
+            gs[k] = s[i];
+            gm[k] = m[i];
+            at[k++] = i;
+        }
+    }
+    if (k >= 2 && api_simulate_group(gs, gm, k, go) == 0) {
+        const bool intact = api_json_intact(); /* else each is built again alone */
+        for (size_t j = 0; j < k; j++) {
+            if (intact)
+                out[at[j]] = go[j];
+            else
+                cJSON_Delete(go[j]);
+        }
+    }
+    for (size_t i = 0; i < n; i++)
+        if (s[i] && !out[i])
+            out[i] = api_json_checked(api_simulate_with(s[i], m[i], &err[i]), &err[i]);
+}
+
 cJSON *api_simulate_run(const api_spec *s, api_error *err)
 {
     return simulate(s, NULL, NULL, NULL, err);

@@ -30,6 +30,12 @@ cJSON *api_simulate_with(const api_spec *s, const api_models *m, api_error *err)
 #define API_SIM_GROUP_MAX 2
 int api_simulate_group(const api_spec *const *s, const api_models *const *m, size_t n, cJSON **out);
 
+/* The answers of n specs (s[i] NULL: none, out[i] NULL) with their models: stepped together
+ * where api_simulate_group can (up to API_SIM_GROUP_MAX of them), the rest and any that fails
+ * each alone (api_simulate_with: out[i], or NULL with err[i]). The same answers either way. */
+void api_simulate_some(const api_spec *const *s, const api_models *const *m, size_t n, cJSON **out,
+                       api_error *err);
+
 /* The core results of every strategy of the spec, without traces: out[k] for each k in
  * s->strategies, and the battery's usable energy (J). The models and maps come from cache when
  * one is given (the spec must then be decoded, its normalised form its own: the key is made

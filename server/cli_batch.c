@@ -153,8 +153,6 @@ static void item_prepare(batch *b, const batch_item *it, item_run *r)
  * marked done. */
 static void item_finish(batch *b, batch_item *it, item_run *r)
 {
-    if (r->modelled && !r->result)
-        r->result = api_json_checked(api_simulate_with(&r->spec, &r->m, &r->err), &r->err);
     if (r->modelled)
         api_cache_release(b->cache, &r->m);
     if (r->parsed)
@@ -181,44 +179,31 @@ static void item_finish(batch *b, batch_item *it, item_run *r)
     pthread_mutex_unlock(&b->lock);
 }
 
-/* Group g: b->group (up to API_SIM_GROUP_MAX) consecutive items, simulated together where they can
- * be (api_simulate_group: the same answers, their steps overlapped), else one by one. */
+/* Group g: b->group (up to API_SIM_GROUP_MAX) consecutive items, simulated together where they
+ * can be (api_simulate_some: the same answers, their steps overlapped), else one by one. */
 static void run_group(batch *b, size_t g)
 {
     const size_t i0 = g * b->group;
     const size_t n = b->n - i0 < b->group ? b->n - i0 : b->group;
-    item_run *r = calloc(n, sizeof *r), one;
-    if (!r) { /* one at a time, then */
-        for (size_t i = 0; i < n; i++) {
-            item_prepare(b, &b->items[i0 + i], &one);
-            item_finish(b, &b->items[i0 + i], &one);
-        }
-        return;
-    }
-    const api_spec *s[API_SIM_GROUP_MAX];
-    const api_models *m[API_SIM_GROUP_MAX];
-    size_t at[API_SIM_GROUP_MAX], k = 0;
+    item_run r[API_SIM_GROUP_MAX];
+    const api_spec *s[API_SIM_GROUP_MAX] = {0};
+    const api_models *m[API_SIM_GROUP_MAX] = {0};
+    cJSON *out[API_SIM_GROUP_MAX] = {0};
+    api_error err[API_SIM_GROUP_MAX];
     for (size_t i = 0; i < n; i++) {
         item_prepare(b, &b->items[i0 + i], &r[i]);
-        if (r[i].modelled) {
-            s[k] = &r[i].spec;
-            m[k] = &r[i].m;
-            at[k++] = i;
-        }
+        s[i] = r[i].modelled ? &r[i].spec : NULL;
+        m[i] = &r[i].m;
+        err[i] = r[i].err;
     }
-    cJSON *out[API_SIM_GROUP_MAX];
-    if (k >= 2 && api_simulate_group(s, m, k, out) == 0) {
-        const bool intact = api_json_intact(); /* else each is built again alone */
-        for (size_t j = 0; j < k; j++) {
-            if (intact)
-                r[at[j]].result = out[j];
-            else
-                cJSON_Delete(out[j]);
+    api_simulate_some(s, m, n, out, err);
+    for (size_t i = 0; i < n; i++) {
+        if (s[i]) {
+            r[i].result = out[i];
+            r[i].err = err[i];
         }
-    }
-    for (size_t i = 0; i < n; i++)
         item_finish(b, &b->items[i0 + i], &r[i]);
-    free(r);
+    }
 }
 
 static void run_group_cb(void *ctx, size_t g)

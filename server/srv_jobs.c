@@ -362,22 +362,36 @@ void srv_jobs_delete(srv_server *s, const char *param, const char *body, size_t 
     srv_reply_json(out, 200, o);
 }
 
-/* One spec of a job: the simulate result, or its error object. */
-static cJSON *run_spec(srv_server *s, const cJSON *spec)
+/* Up to API_SIM_GROUP_MAX consecutive specs of a job from sp on (n of them): each one's
+ * simulate result, or its error object, into r[]; stepped together where they can be
+ * (api_simulate_some). */
+static void run_specs(srv_server *s, const cJSON *sp, size_t n, cJSON **r)
 {
-    api_error e = {0};
-    api_spec decoded;
-    cJSON *r = NULL;
-    if (api_spec_decode(spec, &decoded, &e) == 0) {
+    api_spec decoded[API_SIM_GROUP_MAX];
+    api_models m[API_SIM_GROUP_MAX];
+    const api_spec *ds[API_SIM_GROUP_MAX] = {0};
+    const api_models *ms[API_SIM_GROUP_MAX] = {0};
+    api_error e[API_SIM_GROUP_MAX];
+    bool parsed[API_SIM_GROUP_MAX];
+    for (size_t i = 0; i < n; i++, sp = sp->next) {
+        e[i] = (api_error){0};
         bool hit = false;
-        api_models m;
-        if (srv_cache_get(s->cache, &decoded, api_spec_needs_map(&decoded), &m, &hit, &e) == 0) {
-            r = api_json_checked(api_simulate_with(&decoded, &m, &e), &e);
-            srv_cache_release(s->cache, &m);
-        }
-        api_spec_free(&decoded);
+        parsed[i] = api_spec_decode(sp, &decoded[i], &e[i]) == 0;
+        ds[i] = parsed[i] && srv_cache_get(s->cache, &decoded[i], api_spec_needs_map(&decoded[i]),
+                                           &m[i], &hit, &e[i]) == 0
+                    ? &decoded[i]
+                    : NULL;
+        ms[i] = &m[i];
     }
-    return r ? r : api_error_to_json(&e);
+    api_simulate_some(ds, ms, n, r, e);
+    for (size_t i = 0; i < n; i++) {
+        if (ds[i])
+            srv_cache_release(s->cache, &m[i]);
+        if (parsed[i])
+            api_spec_free(&decoded[i]);
+        if (!r[i])
+            r[i] = api_error_to_json(&e[i]);
+    }
 }
 
 static bool exec_update(srv_server *s, const char *sql, long long id, int done, const char *text)
@@ -567,7 +581,7 @@ static void *runner(void *arg)
             add_result(&results, r ? r : api_error_to_json(&e), 0);
             done = prog.done > 0 ? prog.done : 1; /* the points done; 1 for a sweep refused */
         }
-        for (const cJSON *sp = specs ? specs->child : NULL; sp; sp = sp->next) {
+        for (const cJSON *sp = specs ? specs->child : NULL; sp;) {
             if (stopping(s)) { /* left running: the next start queues it again */
                 interrupted = true;
                 break;
@@ -576,8 +590,16 @@ static void *runner(void *arg)
                 stopped = true;
                 break;
             }
-            add_result(&results, run_spec(s, sp), done);
-            exec_update(s, "UPDATE jobs SET done = ?2 WHERE id = ?1", id, ++done, NULL);
+            size_t n = 0;
+            const cJSON *first = sp;
+            for (; sp && n < API_SIM_GROUP_MAX; sp = sp->next)
+                n++;
+            cJSON *r[API_SIM_GROUP_MAX] = {0};
+            run_specs(s, first, n, r);
+            for (size_t i = 0; i < n; i++) {
+                add_result(&results, r[i], done);
+                exec_update(s, "UPDATE jobs SET done = ?2 WHERE id = ?1", id, ++done, NULL);
+            }
         }
         if (!interrupted)
             finish(s, id, done, &results, stopped || cancelled(s, id));

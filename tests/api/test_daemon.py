@@ -368,18 +368,24 @@ def test_token_cors_and_remote_binding():
 
 # a job: 202 and an id, progress, results
 def test_job():
+    # the runner takes two specs at a time, stepped together where they can be (the last two:
+    # two cars, one cycle); each result is what the CLI gives for it alone
     specs = [{"preset": "quad-suv", "cycle": "sc03", "strategies": ["ED", "SA"]},
              {"preset": "quad-suv", "vehicle": {"mass_kg": -3}},
-             {"preset": "model3-awd", "cycle": "us06", "strategies": ["ED"]}]
+             {"preset": "model3-awd", "cycle": "us06", "strategies": ["ED"]},
+             {"preset": "quad-suv", "cycle": "us06", "strategies": ["ED", "ICA"], "vehicle": {"mass_kg": 2300}}]
     st, body = d.json("POST", "/api/v1/jobs", {"specs": specs})
     check(st == 202 and re.fullmatch(r"[0-9a-f]{32}", body["id"]) and body["status"] == "queued",
           "job accepted with a 128-bit random id: %s" % body["id"])
     jid = body["id"]
     job = d.wait_job(jid)
-    check(job["status"] == "done" and job["done"] == 3 and job["progress"] == 1.0, "job done")
+    check(job["status"] == "done" and job["done"] == 4 and job["progress"] == 1.0, "job done")
     check("error" in job["results"][1] and job["results"][1]["error"]["path"] == "/vehicle/mass_kg", "job keeps its bad spec's error")
     check(job["results"][0]["results"]["ED"]["battery_energy_wh"] == cli(["simulate"], specs[0])["results"]["ED"]["battery_energy_wh"],
           "job result equals the CLI")
+    for i in (2, 3):
+        check(job["results"][i]["results"] == cli(["simulate"], specs[i])["results"],
+              "job result %d (stepped with its neighbour) equals the CLI's alone" % i)
     shared.update(jid=jid, job=job)
 
 
