@@ -56,7 +56,10 @@ def rss_kb(pid):
 
 DB = os.path.join(tmp, "cache.db")
 specs = [{"preset": "quad-suv", "vehicle": {"mass_kg": 2000 + 10 * i}} for i in range(8)]
-job_specs = [{"preset": "quad-suv", "cycle": "wltc_class3b", "strategies": ["ED", "OPT"]}] * 12
+# long enough (OPT at 0.1 s: about 50 ms a spec, the runner taking two at a time) that a poll
+# every 50 ms finds the job running
+job_specs = [{"preset": "quad-suv", "cycle": "wltc_class3b", "strategies": ["ED", "OPT"],
+              "options": {"dt_s": 0.1}}] * 12
 
 
 def teardown_module():
