@@ -113,36 +113,46 @@ double dt_wheel_torque_min_nm(const dt_model *d, double speed_m_s)
     return t_min;
 }
 
-static ev_status inverter_loss(const dt_model *d, const mot_point *mp, double ac_power_w,
-                               double dc_v, double *loss_w, ev_err *err);
-
-/* The inverter's loss at a candidate motor operating point (mot_spec.drive_loss_w). */
-static double drive_loss(const void *ctx, const mot_point *p, double ac_power_w)
+/* What of the inverter's loss at motor point mp (ac_power_w on its AC side) the DC link does
+ * not reach: inv_prepare, the power factor held to [-1, 1]. */
+static ev_status inverter_prepare(const dt_model *d, const mot_point *mp, double ac_power_w,
+                                  inv_prepared *q, ev_err *err)
 {
-    double l = 0.0;
-    return inverter_loss(ctx, p, ac_power_w, 0.0, &l, NULL) == EV_OK ? l : 0.0;
+    return inv_prepare(&d->spec.inverter, mp->current_peak_a,
+                       ev_fmax(ev_fmin(mp->power_factor, 1.0), -1.0), ac_power_w, q, err);
 }
 
-/* dc_v: the DC link now (<= 0: the model's own); the motor's phase voltage is what it is, so
- * the modulation index scales with the model's voltage over dc_v. */
-static ev_status inverter_loss(const dt_model *d, const mot_point *mp, double ac_power_w,
-                               double dc_v, double *loss_w, ev_err *err)
+/* The inverter's loss at mp from q (inverter_prepare) at DC link dc_v (<= 0: the model's own);
+ * the motor's phase voltage is what it is, so the modulation index scales with the model's
+ * voltage over dc_v. Zero where the inverter is not active. */
+static ev_status inverter_at_link(const dt_model *d, const mot_point *mp, const inv_prepared *q,
+                                  double dc_v, double *loss_w, ev_err *err)
 {
     if (!mp->inverter_active) {
         *loss_w = 0.0;
         return EV_OK;
     }
     const double v_model = d->spec.motor.dc_voltage_v, v = dc_v > 0.0 ? dc_v : v_model;
-    const inv_point pt = {.current_peak_a = mp->current_peak_a,
-                          .modulation_index = ev_fmin(mp->modulation_index * (v_model / v), 1.2),
-                          .power_factor = ev_fmax(ev_fmin(mp->power_factor, 1.0), -1.0),
-                          .dc_voltage_v = v,
-                          .ac_power_w = ac_power_w};
-    return inv_loss_eval(&d->spec.inverter, &pt, loss_w, err);
+    return inv_prepared_loss(q, ev_fmin(mp->modulation_index * (v_model / v), 1.2), v, loss_w, err);
+}
+
+/* The inverter's loss at a candidate motor operating point (mot_spec.drive_loss_w), at the
+ * model's own DC voltage. */
+static double drive_loss(const void *ctx, const mot_point *p, double ac_power_w)
+{
+    const dt_model *d = ctx;
+    inv_prepared q;
+    double l = 0.0;
+    if (!p->inverter_active)
+        return 0.0;
+    return inverter_prepare(d, p, ac_power_w, &q, NULL) == EV_OK &&
+                   inverter_at_link(d, p, &q, 0.0, &l, NULL) == EV_OK
+               ? l
+               : 0.0;
 }
 
 /* What of the inverter's loss at the motor half p (in mode, at row) the DC link does not
- * reach (inv_prepare), into p->inv; nothing where the inverter is not active. */
+ * reach, into p->inv; nothing where the inverter is not active. */
 static ev_status prepare_inverter(const dt_row *row, dt_mode mode, dt_point *p, ev_err *err)
 {
     const mot_point *mp = &p->motor;
@@ -151,8 +161,7 @@ static ev_status prepare_inverter(const dt_row *row, dt_mode mode, dt_point *p, 
     /* the inverter's AC side: idle, the motor's copper loss alone (no torque) */
     const double ac_w =
         mode == DT_IDLE ? mp->copper_w : p->motor_torque_nm * row->motor.w + p->motor_w;
-    return inv_prepare(&row->d->spec.inverter, mp->current_peak_a,
-                       ev_fmax(ev_fmin(mp->power_factor, 1.0), -1.0), ac_w, &p->inv, err);
+    return inverter_prepare(row->d, mp, ac_w, &p->inv, err);
 }
 
 /* The motor half of an idle evaluation: the gearbox's spin and the idle motor. */
@@ -251,19 +260,11 @@ static inline ev_status motor_part(const dt_row *row, double wheel_torque_nm, dt
 static inline ev_status dc_part(const dt_row *row, double wheel_torque_nm, dt_mode mode,
                                 double dc_voltage_v, const dt_point *half, dt_dc *out, ev_err *err)
 {
-    /* the inverter at this DC link, from what the motor half prepared of it: the motor's phase
-     * voltage is what it is, so the modulation index scales with the model's voltage over the
-     * link's (dc_voltage_v <= 0: the model's own) */
-    out->inverter_w = 0.0;
-    if (half->motor.inverter_active) {
-        const double v_model = row->d->spec.motor.dc_voltage_v;
-        const double v = dc_voltage_v > 0.0 ? dc_voltage_v : v_model;
-        const ev_status st = inv_prepared_loss(
-            &half->inv, ev_fmin(half->motor.modulation_index * (v_model / v), 1.2), v,
-            &out->inverter_w, err);
-        if (st != EV_OK)
-            return st;
-    }
+    /* the inverter at this DC link, from what the motor half prepared of it */
+    const ev_status st =
+        inverter_at_link(row->d, &half->motor, &half->inv, dc_voltage_v, &out->inverter_w, err);
+    if (st != EV_OK)
+        return st;
     out->loss_w = half->motor_w + out->inverter_w + half->gearbox_w;
     out->power_elec_w =
         mode == DT_IDLE ? out->loss_w : wheel_torque_nm * row->wheel_speed_rad_s + out->loss_w;

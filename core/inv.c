@@ -36,7 +36,7 @@ ev_status inv_prepare(const inv_params *p, double current_peak_a, double power_f
         return ev_err_set(err, EV_ERANGE, "current_peak_a", "current_peak_a %g must be >= 0",
                           current_peak_a);
     if (!(fabs(power_factor) <= 1.0))
-        return ev_err_set(err, EV_ERANGE, "modulation_index", "power factor %g out of range",
+        return ev_err_set(err, EV_ERANGE, "power_factor", "power factor %g out of range",
                           power_factor);
     *out = (inv_prepared){.fixed_w = p->standby_w};
     switch (p->model) {

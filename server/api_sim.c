@@ -362,6 +362,17 @@ static double trace_interval(const api_spec *s, const cyc_trace *c, size_t n, ap
     return asked;
 }
 
+/* Strategy k's result r under results (its object, for what the caller adds to it) and in
+ * res[k]. */
+static cJSON *put_result(cJSON *results, const api_spec *s, const sim_setup *st, alloc_strategy k,
+                         const sim_result *r, edges_kept *kept,
+                         sim_result res[ALLOC_STRATEGY_COUNT])
+{
+    cJSON *o = result_json(s, st, r, kept);
+    res[k] = *r;
+    return api_put(results, alloc_strategy_name(k), o) ? o : NULL;
+}
+
 /* Every strategy of the spec, its result under results and in res[strategy]. With traces, the
  * forward model's strategies run one at a time (each trace holds a sample per 10 ms). */
 static int run_all(const api_spec *s, const sim_setup *st, cJSON *results,
@@ -401,12 +412,9 @@ static int run_all(const api_spec *s, const sim_setup *st, cJSON *results,
             return -1;
         }
         for (size_t i = 0; i < m; i++) {
-            const alloc_strategy k = s->strategies.v[i0 + i];
-            cJSON *o = result_json(s, st, &r[i], kept);
+            cJSON *o = put_result(results, s, st, s->strategies.v[i0 + i], &r[i], kept, res);
             if (buf)
                 api_put(o, "traces", traces_json(&t[i], thin_traces(&t[i], n, interval)));
-            api_put(results, alloc_strategy_name(k), o);
-            res[k] = r[i];
         }
         free(buf);
     }
@@ -552,11 +560,8 @@ int api_simulate_group(const api_spec *const *s, const api_models *const *m, siz
         cJSON *results = cJSON_AddObjectToObject(out[i], "results");
         sim_result res[ALLOC_STRATEGY_COUNT];
         edges_kept kept[2] = {{0}}; /* each axle's histogram edges, printed once */
-        for (size_t j = 0; j < s[i]->strategies.n; j++, run++) {
-            const alloc_strategy kj = s[i]->strategies.v[j];
-            api_put(results, alloc_strategy_name(kj), result_json(s[i], &st[i], &r[run], kept));
-            res[kj] = r[run];
-        }
+        for (size_t j = 0; j < s[i]->strategies.n; j++, run++)
+            put_result(results, s[i], &st[i], s[i]->strategies.v[j], &r[run], kept, res);
         edges_kept_free(kept);
         answer_finish(out[i], s[i], &st[i], res, m[i]->key);
     }

@@ -149,8 +149,8 @@ static void item_prepare(batch *b, const batch_item *it, item_run *r)
         api_cache_get(b->cache, &r->spec, api_spec_needs_map(&r->spec), &r->m, NULL, &r->err) == 0;
 }
 
-/* The item's answer (simulated alone unless its group gave it one), written out, the item
- * marked done. */
+/* The item's answer (r->result, or the error r->err) written out, its spec and models let go,
+ * the item marked done. */
 static void item_finish(batch *b, batch_item *it, item_run *r)
 {
     if (r->modelled)
