@@ -15,7 +15,13 @@ const char *api_path_join(char *buf, size_t cap, const char *path, const char *k
         n = cap - 2;
     memcpy(buf, path, n);
     buf[n++] = '/';
-    for (const char *k = key; *k && n + 3 < cap; k++) {
+    /* the key's first run without '~' or '/' as it is (most keys are all of it), then the rest
+     * escaped character by character, each while n + 3 < cap */
+    const size_t run = strcspn(key, "~/"), room = n + 3 < cap ? cap - 3 - n : 0;
+    const size_t plain = run < room ? run : room;
+    memcpy(buf + n, key, plain);
+    n += plain;
+    for (const char *k = key + plain; *k && n + 3 < cap; k++) {
         if (*k == '~' || *k == '/') {
             buf[n++] = '~';
             buf[n++] = *k == '~' ? '0' : '1';

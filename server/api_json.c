@@ -93,7 +93,7 @@ static size_t format_g(bool neg, const char *digits, int n, int x, int precision
  * where they may not be: subnormals (their 15 digits may read back while fewer are the
  * shortest) and 16 digits found for a power of two (its lower neighbour is nearer, so the
  * nearest 16 digits may not read back). */
-size_t api_json_number(double d, char out[32])
+static size_t format_number(double d, char out[32])
 {
     if (!isfinite(d) || d == 0.0) { /* the commonest number of an answer (empty bins) is 0 */
         const char *w = !isfinite(d) ? "null" : signbit(d) ? "-0" : "0";
@@ -130,6 +130,35 @@ size_t api_json_number(double d, char out[32])
             return (size_t)len;
     }
     return (size_t)snprintf(out, 32, "%.17g", d);
+}
+
+/* The fractional numbers this thread printed last, by their bits (direct-mapped; 0: empty, as
+ * 0.0, integers and non-finite numbers, quick to write, never come here): an answer repeats
+ * its spec's numbers, a preset's the same in every line of a batch and every answer of a
+ * daemon, and copying their text is a fraction of finding their shortest digits again. */
+#define NUMBER_MEMO_N 512
+static _Thread_local struct {
+    uint64_t bits;
+    uint8_t len;
+    char text[32]; /* a number's text is at most 24 characters and its NUL */
+} number_memo[NUMBER_MEMO_N];
+
+size_t api_json_number(double d, char out[32])
+{
+    if (!isfinite(d) || d == 0.0 || (fabs(d) < 1e15 && d == (double)(long long)d))
+        return format_number(d, out);
+    uint64_t bits;
+    memcpy(&bits, &d, sizeof bits);
+    const size_t slot = (size_t)((bits * UINT64_C(0x9E3779B97F4A7C15)) >> 55); /* 9 bits */
+    if (number_memo[slot].bits == bits) {
+        memcpy(out, number_memo[slot].text, 32);
+        return number_memo[slot].len;
+    }
+    const size_t n = format_number(d, out);
+    number_memo[slot].bits = bits;
+    number_memo[slot].len = (uint8_t)n;
+    memcpy(number_memo[slot].text, out, n + 1);
+    return n;
 }
 
 static void put_string(out_buf *b, const char *s)

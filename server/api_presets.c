@@ -11,6 +11,7 @@
 #include "api_spec.h"
 #include "api_spec_impl.h"
 
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -203,6 +204,36 @@ static int merge_into(cJSON *base, const cJSON *over)
     return 0;
 }
 
+/* Each preset's JSON parsed once for the process (the texts are constants, and parsing one was
+ * a tenth of a spec's decoding): read only once parsed; NULL where that parse ran out of
+ * memory, and then parsed at each use as before. */
+static cJSON *parsed[ARRAY_LEN(presets)];
+static pthread_once_t parsed_once = PTHREAD_ONCE_INIT;
+
+static void parse_presets(void)
+{
+    for (size_t i = 0; i < ARRAY_LEN(presets); i++)
+        parsed[i] = cJSON_Parse(presets[i].json);
+}
+
+/* A new copy of preset p's parsed JSON, or of its member (NULL: the whole), or NULL (no such
+ * member, or out of memory). */
+static cJSON *preset_json(const api_preset *p, const char *member)
+{
+    pthread_once(&parsed_once, parse_presets);
+    const cJSON *once = parsed[p - presets];
+    if (once) {
+        const cJSON *part = member ? cJSON_GetObjectItemCaseSensitive(once, member) : once;
+        return part ? cJSON_Duplicate(part, true) : NULL;
+    }
+    cJSON *whole = cJSON_Parse(p->json);
+    if (!whole || !member)
+        return whole;
+    cJSON *part = cJSON_DetachItemFromObjectCaseSensitive(whole, member);
+    cJSON_Delete(whole);
+    return part;
+}
+
 /* The JSON a preset gives for an object of kind ("spec", "vehicle", "drivetrain", "motor",
  * "inverter", "gearbox", "battery"), or NULL if that preset has no such part. New cJSON. */
 static cJSON *preset_part(const api_preset *p, const char *kind)
@@ -225,12 +256,7 @@ static cJSON *preset_part(const api_preset *p, const char *kind)
     for (size_t i = 0; i < ARRAY_LEN(parts); i++) {
         if (strcmp(parts[i].kind, kind) || parts[i].from != p->kind)
             continue;
-        cJSON *whole = cJSON_Parse(p->json);
-        if (!whole || !parts[i].member)
-            return whole;
-        cJSON *part = cJSON_DetachItemFromObjectCaseSensitive(whole, parts[i].member);
-        cJSON_Delete(whole);
-        return part;
+        return preset_json(p, parts[i].member);
     }
     return NULL;
 }
@@ -335,7 +361,7 @@ cJSON *api_preset_get(const char *name, api_error *err)
     static const api_odesc *const descs[] = {&api_spec_desc, &api_drivetrain_desc,
                                              &api_inverter_desc, &api_battery_desc};
     static const char *const kinds[] = {"spec", "drivetrain", "inverter", "battery"};
-    cJSON *doc = cJSON_Parse(p->json), *norm = NULL;
+    cJSON *doc = preset_json(p, NULL), *norm = NULL;
     union {
         api_spec spec;
         api_drivetrain dt;

@@ -48,17 +48,24 @@ static void setup_free(sim_setup *s)
     free(s->rs_y);
 }
 
+/* Whether dt is shorter than every step of the cycle (by more than rounding): the first step
+ * as long or shorter decides, so a cycle at its own interval is not walked to its end. */
+static bool finer_than_every_step(const cyc_trace *c, double dt)
+{
+    for (size_t k = 0; k + 1 < c->n; k++)
+        if (!(dt < (c->time_s[k + 1] - c->time_s[k]) * (1.0 - 1e-9)))
+            return false;
+    return true;
+}
+
 /* The cycle at options.dt_s when that is finer than its own sample interval. */
 static int setup_cycle(const api_spec *s, sim_setup *st, api_error *err)
 {
     cyc_trace c;
     api_spec_cycle_trace(s, &c);
-    double min_dt = HUGE_VAL;
-    for (size_t k = 0; k + 1 < c.n; k++)
-        min_dt = fmin(min_dt, c.time_s[k + 1] - c.time_s[k]);
     st->cycle = c;
     st->yaw = s->cycle.builtin ? NULL : s->cycle.yaw_nm;
-    if (s->options.model == 1 || !(s->options.dt_s < min_dt * (1.0 - 1e-9)))
+    if (s->options.model == 1 || !finer_than_every_step(&c, s->options.dt_s))
         return 0;
     const size_t n = cyc_resample_count(&c, s->options.dt_s);
     st->rs_t = calloc(n ? n : 1, sizeof(double));

@@ -22,7 +22,9 @@
 #include <time.h>
 #include <unistd.h>
 
-#define CLI_BATCH_CACHE 32 /* drivetrain pairs whose built models a batch keeps */
+#define CLI_BATCH_CACHE 32        /* drivetrain pairs whose built models a batch keeps */
+#define OUT_BUFFER      (1 << 20) /* bytes of --out written at once */
+#define WRITE_EVERY     32        /* items done between the writer's wake-ups */
 
 typedef struct batch_item {
     char *source; /* file name or "line N" */
@@ -175,7 +177,10 @@ static void item_finish(batch *b, batch_item *it, item_run *r)
     it->done = true;
     b->n_done++;
     b->n_failed += it->status != 0;
-    pthread_cond_broadcast(&b->progress);
+    /* the writer woken every WRITE_EVERY items and at the last: waking it for each item cost
+     * the worker a system call per line */
+    if (b->n_done % WRITE_EVERY == 0 || b->n_done == b->n)
+        pthread_cond_broadcast(&b->progress);
     pthread_mutex_unlock(&b->lock);
 }
 
@@ -471,6 +476,11 @@ int cli_batch(int argc, char **argv)
         free_items(&b);
         return cli_usage_error("cannot write %.200s", out_path);
     }
+    /* a result line is a few KB, more than stdio's own buffer: a file is written in large
+     * blocks (the buffer lives until fclose below) */
+    char *out_buffer = out_path ? malloc(OUT_BUFFER) : NULL;
+    if (out_buffer)
+        setvbuf(b.out, out_buffer, _IOFBF, OUT_BUFFER);
     if (b.csv)
         fputs("index,source,name,strategy,battery_energy_wh,consumption_wh_per_km,regen_energy_wh,"
               "distance_km,motor_wh,inverter_wh,gearbox_wh,battery_wh,friction_brake_wh,"
@@ -478,6 +488,9 @@ int cli_batch(int argc, char **argv)
               b.out);
     b.cache = api_cache_create(CLI_BATCH_CACHE);
     if (!b.cache) {
+        if (out_path)
+            fclose(b.out);
+        free(out_buffer);
         free_items(&b);
         return cli_usage_error("out of memory%s", "");
     }
@@ -515,6 +528,7 @@ int cli_batch(int argc, char **argv)
                 out_path ? "the output file" : "standard output", strerror(errno ? errno : EIO));
         rc = 1;
     }
+    free(out_buffer);
     free_items(&b);
     pthread_mutex_destroy(&b.lock);
     pthread_cond_destroy(&b.progress);

@@ -3,6 +3,7 @@
  * JSON Pointer its error must name; presets, overrides and defaults; the normalised echo
  * decodes back to itself; conversion to the core's SI parameters against hand values.
  */
+#include "api_decode.h"
 #include "api_model.h"
 #include "api_sim.h"
 #include "api_spec.h"
@@ -208,6 +209,26 @@ static void numbers_print_in_their_shortest_round_trip_form(void)
             printf("  %.17g: want %s, got %s\n", d, want, got);
     }
     CHECK(wrong == 0);
+    /* printed again, and again in another order: the numbers the printer remembers (by their
+     * bits, 512 of them, so that 4096 numbers share every place several times) still give
+     * their own text, the same as the first time */
+    enum { AGAIN = 4096 };
+    static double again[AGAIN];
+    static char first[AGAIN][32];
+    for (int k = 0; k < AGAIN; k++) {
+        x ^= x << 13, x ^= x >> 7, x ^= x << 17;
+        again[k] = k % 2 ? (double)(x % 100000) / 1000.0 + 0.0005 : ldexp((double)(x >> 11), -40);
+        api_json_number(again[k], first[k]);
+    }
+    int changed = 0;
+    for (int pass = 0; pass < 2; pass++)
+        for (int k = 0; k < AGAIN; k++) {
+            const int i = pass ? AGAIN - 1 - k : (k * 7) % AGAIN;
+            char got[32];
+            const size_t n = api_json_number(again[i], got);
+            changed += strcmp(got, first[i]) != 0 || n != strlen(first[i]);
+        }
+    CHECK(changed == 0);
     char b[32];
     api_json_number(0.288, b);
     CHECK(!strcmp(b, "0.288"));
@@ -230,6 +251,24 @@ static void numbers_print_in_their_shortest_round_trip_form(void)
     CHECK(api_json_number(-123456789012345.0, b) == 16 && !strcmp(b, "-123456789012345"));
     CHECK(api_json_number(1e15, b) == 5 && !strcmp(b, "1e+15"));
     CHECK(api_json_number(4503599627370497.0, b) == 16 && !strcmp(b, "4503599627370497"));
+}
+
+/* A JSON Pointer from a path and a key: '~' as "~0" and '/' as "~1" (RFC 6901), cut short of
+ * the buffer's end with its NUL; worked out by hand. */
+static void paths_join_with_escapes_and_stay_in_the_buffer(void)
+{
+    char b[64];
+    CHECK(!strcmp(api_path_join(b, sizeof b, "/front", "drivetrain"), "/front/drivetrain"));
+    CHECK(!strcmp(api_path_join(b, sizeof b, "", "a/b~c"), "/a~1b~0c"));
+    CHECK(!strcmp(api_path_join(b, sizeof b, "/x", "~"), "/x/~0"));
+    /* 8 bytes: a key's character goes in while the length n so far has n + 3 < 8, so "/ab/"
+     * and one; 9 bytes: one and an escape; a path too long keeps 6 characters and the '/' */
+    char s[8], s9[9];
+    CHECK(!strcmp(api_path_join(s, sizeof s, "/ab", "cdefgh"), "/ab/c"));
+    CHECK(!strcmp(api_path_join(s, sizeof s, "/ab", "c/d"), "/ab/c"));
+    CHECK(!strcmp(api_path_join(s9, sizeof s9, "/ab", "c/d"), "/ab/c~1"));
+    CHECK(!strcmp(api_path_join(s9, sizeof s9, "/ab", "cdefgh"), "/ab/cd"));
+    CHECK(!strcmp(api_path_join(s, sizeof s, "/abcdefgh", "k"), "/abcde/"));
 }
 
 static void every_bad_spec_names_its_json_path(void)
@@ -487,6 +526,7 @@ int main(void)
     api_json_hooks_install();
     every_bad_spec_names_its_json_path();
     numbers_print_in_their_shortest_round_trip_form();
+    paths_join_with_escapes_and_stay_in_the_buffer();
     a_preset_gives_a_complete_spec_with_every_default_echoed();
     overrides_merge_object_by_object();
     layout_none_removes_the_axles_drivetrains();
