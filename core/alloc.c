@@ -1011,6 +1011,9 @@ static ev_status split_capped(const alloc_vehicle *v, const alloc_map *map, allo
                           "side torque %.1f N m at %.2f m/s "
                           "exceeds the drivetrains",
                           tau, speed);
+    if (!v->front.dt || !v->rear.dt) /* one drivetrain: r is its axle's, whatever the strategy
+                                        asks, and no cap moved it (cap_bound stays false) */
+        return fill_result(v, env, tau, tau != 0.0 ? lo : 0.5, out, err);
     const double want = strategy_r(v, map, s, env, speed, tau, lo, hi);
     const double r = ev_min(ev_max(want, lo), hi);
     const ev_status st = fill_result(v, env, tau, r, out, err);

@@ -244,9 +244,10 @@ typedef struct step_demand {
     alloc_rows rows;
 } step_demand;
 
-/* The demand of a step from v0 to v1 over dt on grade with yaw moment. */
+/* The demand of a step from v0 to v1 over dt on grade with yaw moment; its rows copied from
+ * rows_from (NULL: none) where those are at the same speed, else worked out. */
 static void demand_at(const sim_ctx *c, double v0, double v1, double dt, double grade, double yaw,
-                      step_demand *d)
+                      const step_demand *rows_from, step_demand *d)
 {
     const sim_config *cfg = c->cfg;
     const double v = 0.5 * (v0 + v1), a = (v1 - v0) / dt, r_w = c->r_w;
@@ -283,12 +284,21 @@ static void demand_at(const sim_ctx *c, double v0, double v1, double dt, double 
         d->wc.rear = ev_fmin(d->wc.rear, 0.5 * cr * r_w);
     }
     d->still = v == 0.0 && d->tau == 0.0 && yaw == 0.0;
+    const double v_rows = v > c->v_dt_max ? c->v_dt_max : v;
     if (d->still) { /* standing still: what allocates works them out if it must */
         d->rows.speed_m_s = NAN;
         d->rows.keep = false;
         d->rows.n_kept = 0;
+    } else if (rows_from && rows_from->rows.speed_m_s == v_rows) {
+        d->rows.speed_m_s = v_rows;
+        if (c->av.front.dt) /* the rows of the axles with a drivetrain (alloc_rows) */
+            d->rows.front = rows_from->rows.front;
+        if (c->av.rear.dt)
+            d->rows.rear = rows_from->rows.rear;
+        d->rows.keep = false;
+        d->rows.n_kept = 0;
     } else
-        alloc_rows_at(&c->av, v > c->v_dt_max ? c->v_dt_max : v, &d->rows);
+        alloc_rows_at(&c->av, v_rows, &d->rows);
 }
 
 /* The vehicle's side of the ledger for the step of demand d: what no strategy changes (the road
@@ -299,7 +309,8 @@ static void vehicle_book(const sim_ctx *c, const step_demand *d, sim_result *res
     const double v = d->v, dt = d->dt;
     /* More longitudinal force than all four tyres can transmit: no powertrain can follow the
      * cycle here (a step from 0 to 500 km/h in 1 ms); reported, never silently absorbed. */
-    res->beyond_grip_s += fabs(d->force) > d->grip_n ? dt : 0.0;
+    if (fabs(d->force) > d->grip_n)
+        res->beyond_grip_s += dt;
     /* rolling and aero are the road load as given (a coast-down's A + B V and C V^2); the part
      * of it the drivetrain models already count is the separate driveline_drag term */
     res->rolling_j += d->roll_measured_n * v * dt;
@@ -371,8 +382,10 @@ static inline ev_status step_book(sim_ctx *c, const step_demand *d, const sides 
     const double inverter_w =
         SIDES_SUM(sd, n, front_inverter_w) + SIDES_SUM(sd, n, rear_inverter_w);
     const double gearbox_w = SIDES_SUM(sd, n, front_gearbox_w) + SIDES_SUM(sd, n, rear_gearbox_w);
-    res->adhesion_limited_s += bound ? dt : 0.0;
-    res->adhesion_limited_steps += bound;
+    if (bound) { /* the rare conditions branched on, predicted: no select of 0 each step */
+        res->adhesion_limited_s += dt;
+        res->adhesion_limited_steps++;
+    }
     res->terminal_j += p_term * dt;
     res->internal_j += bp.ocv_v * bp.current_a * dt;
     res->battery_j += bp.loss_w * dt;
@@ -382,10 +395,14 @@ static inline ev_status step_book(sim_ctx *c, const step_demand *d, const sides 
     res->gearbox_j += gearbox_w * dt;
     res->friction_j += friction;
     res->unmet_j += unmet;
-    res->undelivered_j += p_short * dt;
-    res->undelivered_s += p_short > 0.0 ? dt : 0.0;
-    res->trace_miss_s += capped ? dt : 0.0;
-    res->regen_limited_s += limited ? dt : 0.0;
+    if (p_short > 0.0) {
+        res->undelivered_j += p_short * dt;
+        res->undelivered_s += dt;
+    }
+    if (capped)
+        res->trace_miss_s += dt;
+    if (limited)
+        res->regen_limited_s += dt;
     bat_state_step(cfg->bat, &c->bat, bp.current_a, dt);
     if (!o) /* no trace and no driver reads it */
         return EV_OK;
@@ -440,7 +457,7 @@ static ev_status step(sim_ctx *c, double v0, double v1, double dt, double grade,
                       step_out *o, ev_err *err)
 {
     step_demand d;
-    demand_at(c, v0, v1, dt, grade, yaw, &d);
+    demand_at(c, v0, v1, dt, grade, yaw, NULL, &d);
     vehicle_book(c, &d, c->res);
     return step_apply(c, &d, o, err);
 }
@@ -474,6 +491,14 @@ static double yaw_at(const sim_config *cfg, size_t k)
     return cfg->yaw_moment_nm ? 0.5 * (cfg->yaw_moment_nm[k] + cfg->yaw_moment_nm[k + 1]) : 0.0;
 }
 
+/* Whether runs a and b have the same rows at every speed: the same drivetrain models on the
+ * same axles, and the same speed limit of the drivetrains. */
+static bool same_rows(const sim_ctx *a, const sim_ctx *b)
+{
+    return a->av.front.dt == b->av.front.dt && a->av.rear.dt == b->av.rear.dt &&
+           a->v_dt_max == b->v_dt_max;
+}
+
 /* The backward model for n runs stepped together (c[i], traces t[i]; t may be NULL): the runs
  * of one configuration (lead[i], the first of them) share each step's demand, worked out once
  * (lead NULL: all of c[0]'s); every run's allocation of a step, then every run's battery and
@@ -487,9 +512,16 @@ static ev_status run_backward(sim_ctx *c, size_t n, const size_t *lead, const cy
     double p_dis[SIM_STRATEGIES_MAX];
     step_demand d[SIM_STRATEGIES_MAX];
     size_t lead_of[SIM_STRATEGIES_MAX], runs_of[SIM_STRATEGIES_MAX] = {0};
+    /* the first lead with the same drivetrain models: its rows are this lead's too (two cars
+     * that differ in what the rows do not read, as a batch's masses) */
+    size_t rows_of[SIM_STRATEGIES_MAX];
     for (size_t i = 0; i < n; i++) {
         lead_of[i] = lead ? lead[i] : 0;
         runs_of[lead_of[i]]++;
+        rows_of[i] = i;
+        for (size_t h = 0; h < i && rows_of[i] == i; h++)
+            if (lead_of[h] == h && same_rows(&c[h], &c[i]))
+                rows_of[i] = h;
     }
     for (size_t k = 0; k + 1 < cyc->n; k++) {
         const double dt = cyc->time_s[k + 1] - cyc->time_s[k];
@@ -497,7 +529,7 @@ static ev_status run_backward(sim_ctx *c, size_t n, const size_t *lead, const cy
             if (lead_of[g] != g)
                 continue;
             demand_at(&c[g], cyc->speed_m_s[k], cyc->speed_m_s[k + 1], dt, grade_at(cyc, k),
-                      yaw_at(c[g].cfg, k), &d[g]);
+                      yaw_at(c[g].cfg, k), rows_of[g] != g ? &d[rows_of[g]] : NULL, &d[g]);
             d[g].rows.keep = runs_of[g] > 1; /* the runs' evaluations at the step's speed share
                                                 their motor halves (alloc_rows) */
             vehicle_book(&c[g], &d[g], c[g].res);

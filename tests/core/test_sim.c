@@ -456,9 +456,15 @@ static void runs_of_different_cars_stepped_together_give_what_each_gives_alone(v
     car_init(&m, 150, 60000);
     b.veh.mass_kg += 350.0;
     m.cfg.soc_initial = 0.06; /* soc_min 0.05: the limits bind */
+    /* a's drivetrain models (the same objects) in a heavier car: the rows at each speed are
+     * a's, taken over from it, as for a batch's cars that differ in mass */
+    veh_params heavy = a.veh;
+    heavy.mass_kg += 500.0;
+    sim_config h = a.cfg;
+    h.veh = &heavy;
     const cyc_trace *u = cyc_builtin_find("us06");
-    const sim_config *cfg[] = {&a.cfg, &b.cfg, &a.cfg, &m.cfg};
-    const alloc_strategy s[] = {ALLOC_ED, ALLOC_ICA, ALLOC_ICA, ALLOC_CA};
+    const sim_config *cfg[] = {&a.cfg, &b.cfg, &a.cfg, &m.cfg, &h};
+    const alloc_strategy s[] = {ALLOC_ED, ALLOC_ICA, ALLOC_ICA, ALLOC_CA, ALLOC_ED};
     enum { N = sizeof s / sizeof s[0] };
     sim_result alone[N], together[N];
     for (int i = 0; i < N; i++)
@@ -467,6 +473,7 @@ static void runs_of_different_cars_stepped_together_give_what_each_gives_alone(v
     for (int i = 0; i < N; i++)
         CHECK(memcmp(&alone[i], &together[i], sizeof alone[i]) == 0);
     CHECK(alone[3].soc_min_reached && alone[1].terminal_j > alone[2].terminal_j);
+    CHECK(alone[4].terminal_j > alone[0].terminal_j * 1.05); /* 500 kg more: its own result */
     b.cfg.forward = true;
     ev_err e;
     CHECK(sim_run_group(cfg, s, N, u, together, &e) == EV_EINVAL && !strcmp(e.field, "forward"));
