@@ -89,37 +89,26 @@ void api_alloc_cleanup(api_alloc *a)
 
 /* ---------- keys ---------- */
 
-/* A hash of a document in print order (types, keys, strings and the numbers' bits), for the
- * memo's lookup only (a hit is then compared member by member, same_doc): bytes taken eight at
- * a time, each word xored in, multiplied and folded (a byte at a time, FNV-1a, was a chain of
- * one multiply per byte). */
-static uint64_t hash_bytes(uint64_t h, const void *p, size_t n)
+/* FNV-1a over a document in print order: types, keys, strings and the numbers' bits. */
+static uint64_t fnv(uint64_t h, const void *p, size_t n)
 {
-    const uint64_t k = UINT64_C(0x9E3779B97F4A7C15);
     const unsigned char *c = p;
-    uint64_t w;
-    for (; n >= 8; c += 8, n -= 8) {
-        memcpy(&w, c, 8);
-        h = (h ^ w) * k;
-        h ^= h >> 29;
-    }
-    w = (uint64_t)n << 56; /* the tail, and its length */
-    memcpy(&w, c, n);
-    h = (h ^ w) * k;
-    return h ^ (h >> 29);
+    for (size_t i = 0; i < n; i++)
+        h = (h ^ c[i]) * UINT64_C(0x100000001b3);
+    return h;
 }
 
 static uint64_t doc_hash(const cJSON *d, uint64_t h)
 {
     for (; d; d = d->next) {
         const int type = d->type & 0xFF;
-        h = hash_bytes(h, &type, sizeof type);
+        h = fnv(h, &type, sizeof type);
         if (d->string)
-            h = hash_bytes(h, d->string, strlen(d->string));
+            h = fnv(h, d->string, strlen(d->string));
         if (type == cJSON_Number)
-            h = hash_bytes(h, &d->valuedouble, sizeof d->valuedouble);
+            h = fnv(h, &d->valuedouble, sizeof d->valuedouble);
         else if (d->valuestring)
-            h = hash_bytes(h, d->valuestring, strlen(d->valuestring));
+            h = fnv(h, d->valuestring, strlen(d->valuestring));
         h = doc_hash(d->child, h);
     }
     return h;
