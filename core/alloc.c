@@ -1053,6 +1053,62 @@ ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strateg
     return alloc_side_rows(v, map, s, req, NULL, out, err);
 }
 
+/* One drivetrain: nothing to split (r is its axle's, 1 or 0, whatever the strategy), so the
+ * side's torque is the axle's own, within its envelope and wheel cap, faded braking: what
+ * alloc_side_rows' bounds on r give for one drivetrain (side_max, r_interval, fill_result), the
+ * same bits, without them. *general: the battery's charge limit binds (rare), and the general
+ * path, which holds regeneration to it, must give the result. */
+static ev_status one_drivetrain(const alloc_vehicle *v, const alloc_request *req, alloc_rows *rows,
+                                const caps *cp, alloc_result *out, bool *general, ev_err *err)
+{
+    const double speed = req->speed_m_s, demand = req->side_torque_nm;
+    const bool front = v->front.dt != NULL, braking = demand < 0.0;
+    const alloc_axle *a = front ? &v->front : &v->rear;
+    alloc_rows own;
+    alloc_rows *kept = rows && rows->speed_m_s == speed && rows->keep ? rows : NULL;
+    if (!rows || rows->speed_m_s != speed) {
+        alloc_rows_at(v, speed, &own);
+        rows = &own;
+    }
+    const dt_row *row = front ? &rows->front : &rows->rear;
+    const double e = row_env(a, row, braking), t_max = ev_min(e, front ? cp->front : cp->rear);
+    const double tau =
+        braking ? ev_max(regen_fade(v, speed) * demand, -t_max) : ev_min(demand, t_max);
+    if (tau != 0.0 && !(fabs(tau) <= t_max * (1.0 + 1e-12)))
+        return ev_err_set(err, EV_ERANGE, "side_torque_nm",
+                          "side torque %.1f N m at %.2f m/s "
+                          "exceeds the drivetrains",
+                          tau, speed);
+    const double r = tau != 0.0 ? (front ? 1.0 : 0.0) : 0.5;
+    wheel_eval w;
+    const double t = tau == 0.0 ? 0.0 : tau; /* r tau or (1 - r) tau: tau */
+    const ev_status st = kept ? wheel_loss_kept(a, row, kept, t, v->dc_voltage_v, &w, err)
+                              : wheel_loss(a, row, t, v->dc_voltage_v, &w, err);
+    if (st != EV_OK)
+        return st;
+    if (braking && -(w.power_w + 0.0) > req->charge_power_max_w) {
+        *general = true;
+        return EV_OK;
+    }
+    out->r = r;
+    out->front_nm = tau == 0.0 ? 0.0 : r * tau;
+    out->rear_nm = tau == 0.0 ? 0.0 : (1.0 - r) * tau;
+    out->delivered_nm = tau;
+    out->friction_nm = braking ? demand - tau : 0.0;
+    out->loss_w = w.loss_w + 0.0; /* the other axle's +0.0, as fill_result adds it */
+    out->power_elec_w = w.power_w + 0.0;
+    out->front_motor_w = front ? w.motor_w : 0.0;
+    out->front_inverter_w = front ? w.inverter_w : 0.0;
+    out->front_gearbox_w = front ? w.gearbox_w : 0.0;
+    out->rear_motor_w = front ? 0.0 : w.motor_w;
+    out->rear_inverter_w = front ? 0.0 : w.inverter_w;
+    out->rear_gearbox_w = front ? 0.0 : w.gearbox_w;
+    out->capped = !braking && tau < demand * (1.0 - 1e-12);
+    out->regen_limited = false;
+    out->cap_bound = out->capped && t_max < ev_min(e, HUGE_VAL);
+    return EV_OK;
+}
+
 ev_status alloc_side_rows(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
                           const alloc_request *req, alloc_rows *rows, alloc_result *out,
                           ev_err *err)
@@ -1071,6 +1127,12 @@ ev_status alloc_side_rows(const alloc_vehicle *v, const alloc_map *map, alloc_st
     out->friction_nm = 0.0;
     out->capped = out->regen_limited = out->cap_bound = false;
     const caps cp = {req->front_cap_nm, req->rear_cap_nm};
+    if (!v->front.dt != !v->rear.dt) {
+        bool general = false;
+        const ev_status st = one_drivetrain(v, req, rows, &cp, out, &general, err);
+        if (!general)
+            return st;
+    }
     if (demand >= 0.0) {
         side_env env;
         side_envelopes_from(v, rows, speed, false, &env);

@@ -193,6 +193,67 @@ static void a_single_axle_car_has_one_strategy(void)
     dt_model_free(pm);
 }
 
+/* One drivetrain, front or rear, shared by its axle's two wheels: a side's torque is its axle's
+ * share, within the envelope and the wheel cap, faded below regen_full braking; the loss is the
+ * drivetrain's at twice the side torque, halved (dt_eval, the same bits); what is left braking
+ * goes to the friction brakes; capped and cap_bound as the demand and the cap say. A binding
+ * charge limit holds regeneration to it. */
+static void one_drivetrain_takes_the_side_torque_within_envelope_and_cap(void)
+{
+    dt_model *pm = physical_dt(MOT_PMSM);
+    for (int front = 0; front < 2; front++) {
+        const alloc_vehicle v = {.front = {front ? pm : NULL, true},
+                                 .rear = {front ? NULL : pm, true},
+                                 .front_ratio_min = 0.5,
+                                 .front_ratio_max = 1.0,
+                                 .braking = ALLOC_BRAKING_FRONT_FIRST,
+                                 .regen_full_m_s = 10 / 3.6,
+                                 .regen_min_m_s = 3 / 3.6,
+                                 .stability_b_over_l = 0.5,
+                                 .stability_h_over_l = 0.2};
+        int bad = 0;
+        for (double speed = 0.5; speed < 40.0; speed += 2.9)
+            for (double tau = -1400.0; tau <= 1400.0; tau += 175.0)
+                for (int c = 0; c < 2; c++) {
+                    const double cap = c ? 300.0 : HUGE_VAL;
+                    alloc_request q = rq(speed, tau, 2.0, HUGE_VAL);
+                    q.front_cap_nm = front ? cap : HUGE_VAL;
+                    q.rear_cap_nm = front ? HUGE_VAL : cap;
+                    const double env = 0.5 * (tau < 0.0 ? dt_wheel_torque_min_nm(pm, speed)
+                                                        : dt_wheel_torque_max_nm(pm, speed));
+                    const double lim = env < cap ? env : cap;
+                    const double fade = speed >= 10 / 3.6  ? 1.0
+                                        : speed <= 3 / 3.6 ? 0.0
+                                                           : (speed - 3 / 3.6) / (7 / 3.6);
+                    const double want = tau >= 0.0 ? (tau < lim ? tau : lim)
+                                                   : (fade * tau > -lim ? fade * tau : -lim);
+                    dt_point p;
+                    alloc_result r;
+                    const bool ok = alloc_side(&v, NULL, ALLOC_ED, &q, &r, NULL) == EV_OK &&
+                                    dt_eval(pm, speed, 2.0 * want,
+                                            want == 0.0 ? DT_IDLE : DT_ACTIVE, &p, NULL) == EV_OK;
+                    const double mine = front ? r.front_nm : r.rear_nm;
+                    const double other = front ? r.rear_nm : r.front_nm;
+                    bad += !ok || r.delivered_nm != want || mine != want || other != 0.0 ||
+                           r.r != (want != 0.0 ? (front ? 1.0 : 0.0) : 0.5) ||
+                           r.loss_w != 0.5 * p.loss_w || r.power_elec_w != 0.5 * p.power_elec_w ||
+                           r.friction_nm != (tau < 0.0 ? tau - want : 0.0) ||
+                           r.capped != (tau > lim * (1 + 1e-12)) ||
+                           r.cap_bound != (r.capped && cap < env) || r.regen_limited;
+                }
+        CHECK(bad == 0);
+        /* a charge limit that binds: regeneration held to it, the rest to friction */
+        alloc_result r;
+        const alloc_request lim = rq(20.0, -600.0, 2.0, 3000.0);
+        CHECK(alloc_side(&v, NULL, ALLOC_SA, &lim, &r, NULL) == EV_OK);
+        CHECK(r.regen_limited && -r.power_elec_w <= 3000.0 &&
+              -r.power_elec_w >= 3000.0 * (1 - 1e-8));
+        CHECK(r.friction_nm < 0.0);
+        CHECK_NEAR_ABS(r.delivered_nm + r.friction_nm, -600.0, 1e-9);
+    }
+    dt_model_free(pm);
+}
+
 static void braking_respects_stability_envelopes_battery_and_fade(void)
 {
     dt_model *pm = physical_dt(MOT_PMSM);
@@ -408,6 +469,7 @@ int main(void)
     convex_identical_drivetrains_split_evenly_everywhere();
     map_matches_a_brute_force_search_in_r();
     a_single_axle_car_has_one_strategy();
+    one_drivetrain_takes_the_side_torque_within_envelope_and_cap();
     braking_respects_stability_envelopes_battery_and_fade();
     traction_beyond_the_envelopes_is_capped();
     asymmetric_quadratic_losses_split_at_a_r_over_the_sum();
