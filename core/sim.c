@@ -150,23 +150,23 @@ static void hist_add(const axle_book *b, sim_axle *ax, double v, double tau, dou
 static void axle_account(sim_ctx *c, const alloc_result *r, double mult, double v, double w,
                          double dt)
 {
-    const double loss[2] = {r->front_motor_w + r->front_inverter_w + r->front_gearbox_w,
-                            r->rear_motor_w + r->rear_inverter_w + r->rear_gearbox_w};
-    const double tau[2] = {r->front_nm, r->rear_nm};
     const double h = 0.5 * mult * dt; /* one wheel's share of the step's time */
     for (int k = 0; k < 2; k++) {
         if (!c->book[k].present)
             continue;
+        const double loss = k == 0 ? r->front_motor_w + r->front_inverter_w + r->front_gearbox_w
+                                   : r->rear_motor_w + r->rear_inverter_w + r->rear_gearbox_w;
+        const double tau = k == 0 ? r->front_nm : r->rear_nm;
         sim_axle *ax = &c->res->axle[k];
-        const double p = mult * (tau[k] * w + loss[k]);
+        const double p = mult * (tau * w + loss);
         ax->energy_out_j += ev_max(p, 0.0) * dt;
         ax->energy_in_j += ev_max(-p, 0.0) * dt;
-        ax->loss_j += mult * loss[k] * dt;
-        if (tau[k] != 0.0)
+        ax->loss_j += mult * loss * dt;
+        if (tau != 0.0)
             ax->active_s += h;
         else if (v > 0.0)
             ax->idle_s += h;
-        hist_add(&c->book[k], ax, v, tau[k], h);
+        hist_add(&c->book[k], ax, v, tau, h);
     }
 }
 
@@ -197,7 +197,8 @@ static ev_status allocate_sides(sim_ctx *c, bool still, double v, double tau_tot
                                       p_chg, &sd->r[k], err);
         if (st != EV_OK)
             return st;
-        sd->r[k].capped = sd->r[k].capped || (too_fast && sd->tau[k] > 0.0);
+        if (too_fast && sd->tau[k] > 0.0)
+            sd->r[k].capped = true;
     }
     if (still && c->still_ok) {
         c->still = *sd;
@@ -428,16 +429,18 @@ static ev_status step_alloc(sim_ctx *c, step_demand *d, sides *sd, double *p_dis
     const double v = d->v, a = d->a, tau = d->tau;
     double p_chg;
     bat_power_limits(cfg->bat, &c->bat, p_dis, &p_chg);
-    res->soc_min_reached = res->soc_min_reached || (tau > 0.0 && *p_dis <= 0.0);
-    res->soc_max_reached = res->soc_max_reached || (tau < 0.0 && p_chg <= 0.0);
+    if (tau > 0.0 && *p_dis <= 0.0) /* rare: branched on, not or-ed in each step */
+        res->soc_min_reached = true;
+    if (tau < 0.0 && p_chg <= 0.0)
+        res->soc_max_reached = true;
     return allocate_sides(c, d->still, v, tau, d->yaw, ev_fmax(-a, 0.0), &d->wc, &d->rows, *p_dis,
                           p_chg, sd, err);
 }
 
 /* The ledger of a step_alloc'ed step: battery and the strategy's books (the vehicle's are
  * vehicle_book's); what it did to *o (NULL: not wanted). */
-static ev_status step_finish(sim_ctx *c, const step_demand *d, const sides *sd, double p_dis,
-                             step_out *o, ev_err *err)
+static inline ev_status step_finish(sim_ctx *c, const step_demand *d, const sides *sd, double p_dis,
+                                    step_out *o, ev_err *err)
 {
     return sd->n == 1 ? step_book(c, d, sd, 1, p_dis, o, err)
                       : step_book(c, d, sd, 2, p_dis, o, err);
