@@ -243,12 +243,14 @@ typedef struct step_demand {
     /* at the speed the allocation takes: v, or the drivetrains' limit; standing still, not
      * worked out (speed NaN: sim_ctx.still is the result, or the allocation works them out) */
     alloc_rows rows;
+    alloc_rows *at; /* the rows the allocation takes: rows, or an earlier lead's (demand_at) */
 } step_demand;
 
-/* The demand of a step from v0 to v1 over dt on grade with yaw moment; its rows copied from
- * rows_from (NULL: none) where those are at the same speed, else worked out. */
+/* The demand of a step from v0 to v1 over dt on grade with yaw moment; its rows those of
+ * rows_from (NULL: none; not copied, d->at points at them) where those are at the same speed,
+ * else worked out. */
 static void demand_at(const sim_ctx *c, double v0, double v1, double dt, double grade, double yaw,
-                      const step_demand *rows_from, step_demand *d)
+                      step_demand *rows_from, step_demand *d)
 {
     const sim_config *cfg = c->cfg;
     const double v = 0.5 * (v0 + v1), a = (v1 - v0) / dt, r_w = c->r_w;
@@ -286,19 +288,14 @@ static void demand_at(const sim_ctx *c, double v0, double v1, double dt, double 
     }
     d->still = v == 0.0 && d->tau == 0.0 && yaw == 0.0;
     const double v_rows = v > c->v_dt_max ? c->v_dt_max : v;
+    d->at = &d->rows;
     if (d->still) { /* standing still: what allocates works them out if it must */
         d->rows.speed_m_s = NAN;
         d->rows.keep = false;
         d->rows.n_kept = 0;
-    } else if (rows_from && rows_from->rows.speed_m_s == v_rows) {
-        d->rows.speed_m_s = v_rows;
-        if (c->av.front.dt) /* the rows of the axles with a drivetrain (alloc_rows) */
-            d->rows.front = rows_from->rows.front;
-        if (c->av.rear.dt)
-            d->rows.rear = rows_from->rows.rear;
-        d->rows.keep = false;
-        d->rows.n_kept = 0;
-    } else
+    } else if (rows_from && rows_from->at->speed_m_s == v_rows)
+        d->at = rows_from->at;
+    else
         alloc_rows_at(&c->av, v_rows, &d->rows);
 }
 
@@ -433,7 +430,7 @@ static ev_status step_alloc(sim_ctx *c, step_demand *d, sides *sd, double *p_dis
         res->soc_min_reached = true;
     if (tau < 0.0 && p_chg <= 0.0)
         res->soc_max_reached = true;
-    return allocate_sides(c, d->still, v, tau, d->yaw, ev_fmax(-a, 0.0), &d->wc, &d->rows, *p_dis,
+    return allocate_sides(c, d->still, v, tau, d->yaw, ev_fmax(-a, 0.0), &d->wc, d->at, *p_dis,
                           p_chg, sd, err);
 }
 
@@ -515,15 +512,18 @@ static ev_status run_backward(sim_ctx *c, size_t n, const size_t *lead, const cy
     double p_dis[SIM_STRATEGIES_MAX];
     step_demand d[SIM_STRATEGIES_MAX];
     size_t lead_of[SIM_STRATEGIES_MAX], runs_of[SIM_STRATEGIES_MAX] = {0};
-    /* the first lead with the same drivetrain models: its rows are this lead's too (two cars
-     * that differ in what the rows do not read, as a batch's masses) */
-    size_t rows_of[SIM_STRATEGIES_MAX];
     for (size_t i = 0; i < n; i++) {
         lead_of[i] = lead ? lead[i] : 0;
         runs_of[lead_of[i]]++;
+    }
+    /* the first lead with the same drivetrain models: its rows are this lead's too (two cars
+     * that differ in what the rows do not read, as a batch's masses), where neither keeps the
+     * motor halves of several runs in them */
+    size_t rows_of[SIM_STRATEGIES_MAX];
+    for (size_t i = 0; i < n; i++) {
         rows_of[i] = i;
         for (size_t h = 0; h < i && rows_of[i] == i; h++)
-            if (lead_of[h] == h && same_rows(&c[h], &c[i]))
+            if (lead_of[h] == h && runs_of[h] == 1 && runs_of[i] == 1 && same_rows(&c[h], &c[i]))
                 rows_of[i] = h;
     }
     for (size_t k = 0; k + 1 < cyc->n; k++) {
