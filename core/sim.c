@@ -249,8 +249,8 @@ typedef struct step_demand {
 /* The demand of a step from v0 to v1 over dt on grade with yaw moment; its rows those of
  * rows_from (NULL: none; not copied, d->at points at them) where those are at the same speed,
  * else worked out. */
-static void demand_at(const sim_ctx *c, double v0, double v1, double dt, double grade, double yaw,
-                      step_demand *rows_from, step_demand *d)
+static inline void demand_at(const sim_ctx *c, double v0, double v1, double dt, double grade,
+                             double yaw, step_demand *rows_from, step_demand *d)
 {
     const sim_config *cfg = c->cfg;
     const double v = 0.5 * (v0 + v1), a = (v1 - v0) / dt, r_w = c->r_w;
