@@ -1000,6 +1000,13 @@ static double regen_excess(const void *ctx, double m)
     return -t.power_elec_w - c->limit_w;
 }
 
+/* The error of a side torque no split within the envelopes and caps can give. */
+static ev_status beyond_drivetrains(double tau, double speed, ev_err *err)
+{
+    return ev_err_set(err, EV_ERANGE, "side_torque_nm",
+                      "side torque %.1f N m at %.2f m/s exceeds the drivetrains", tau, speed);
+}
+
 /* Split tau with a strategy, r clamped into the feasible interval with the caps. */
 static ev_status split_capped(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
                               double speed, double tau, double lo_extra, const side_env *env,
@@ -1007,13 +1014,7 @@ static ev_status split_capped(const alloc_vehicle *v, const alloc_map *map, allo
 {
     double lo = 0.5, hi = 0.5;
     if (tau != 0.0 && !r_interval(v, env, tau, lo_extra, cp, &lo, &hi))
-        return ev_err_set(err, EV_ERANGE, "side_torque_nm",
-                          "side torque %.1f N m at %.2f m/s "
-                          "exceeds the drivetrains",
-                          tau, speed);
-    if (!v->front.dt || !v->rear.dt) /* one drivetrain: r is its axle's, whatever the strategy
-                                        asks, and no cap moved it (cap_bound stays false) */
-        return fill_result(v, env, tau, tau != 0.0 ? lo : 0.5, out, err);
+        return beyond_drivetrains(tau, speed, err);
     const double want = strategy_r(v, map, s, env, speed, tau, lo, hi);
     const double r = ev_min(ev_max(want, lo), hi);
     const ev_status st = fill_result(v, env, tau, r, out, err);
@@ -1075,10 +1076,7 @@ static ev_status one_drivetrain(const alloc_vehicle *v, const alloc_request *req
     const double tau =
         braking ? ev_max(regen_fade(v, speed) * demand, -t_max) : ev_min(demand, t_max);
     if (tau != 0.0 && !(fabs(tau) <= t_max * (1.0 + 1e-12)))
-        return ev_err_set(err, EV_ERANGE, "side_torque_nm",
-                          "side torque %.1f N m at %.2f m/s "
-                          "exceeds the drivetrains",
-                          tau, speed);
+        return beyond_drivetrains(tau, speed, err);
     const double r = tau != 0.0 ? (front ? 1.0 : 0.0) : 0.5;
     wheel_eval w;
     const double t = tau == 0.0 ? 0.0 : tau; /* r tau or (1 - r) tau: tau */

@@ -93,6 +93,12 @@ static size_t format_g(bool neg, const char *digits, int n, int x, int precision
  * where they may not be: subnormals (their 15 digits may read back while fewer are the
  * shortest) and 16 digits found for a power of two (its lower neighbour is nearer, so the
  * nearest 16 digits may not read back). */
+/* An integer below 1e15 in magnitude: written as its digits (%lld). */
+static bool is_small_integer(double d)
+{
+    return fabs(d) < 1e15 && d == (double)(long long)d;
+}
+
 static size_t format_number(double d, char out[32])
 {
     if (!isfinite(d) || d == 0.0) { /* the commonest number of an answer (empty bins) is 0 */
@@ -101,7 +107,7 @@ static size_t format_number(double d, char out[32])
         memcpy(out, w, n + 1);
         return n;
     }
-    if (fabs(d) < 1e15 && d == (double)(long long)d) { /* an integer: its digits, as %lld */
+    if (is_small_integer(d)) { /* its digits, as %lld */
         unsigned long long v = (unsigned long long)(d < 0.0 ? -d : d);
         char rev[20];
         size_t k = 0, n = 0;
@@ -145,7 +151,7 @@ static _Thread_local struct {
 
 size_t api_json_number(double d, char out[32])
 {
-    if (!isfinite(d) || d == 0.0 || (fabs(d) < 1e15 && d == (double)(long long)d))
+    if (!isfinite(d) || d == 0.0 || is_small_integer(d))
         return format_number(d, out);
     uint64_t bits;
     memcpy(&bits, &d, sizeof bits);

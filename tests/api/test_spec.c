@@ -159,9 +159,25 @@ static const bad_case bad[] = {
     {"{} {}", "", 400},
 };
 
-/* api_json_number against its definition, written out here: the first of %.15g, %.16g, %.17g
- * that reads back as the same double; over integers, halves, user-like decimals, random bit
- * patterns of every magnitude, powers of two and their neighbours, and subnormals. */
+/* A finite number as api_json_number's definition writes it: 0 with its sign, an integer below
+ * 1e15 as its digits, else the first of %.15g, %.16g, %.17g that reads back as the same double. */
+static void by_definition(double d, char want[40])
+{
+    if (d == 0.0)
+        snprintf(want, 40, signbit(d) ? "-0" : "0");
+    else if (fabs(d) < 1e15 && d == (double)(long long)d)
+        snprintf(want, 40, "%lld", (long long)d);
+    else
+        for (int p = 15; p <= 17; p++) {
+            snprintf(want, 40, "%.*g", p, d);
+            if (strtod(want, NULL) == d)
+                break;
+        }
+}
+
+/* api_json_number against its definition (by_definition); over integers, halves, user-like
+ * decimals, random bit patterns of every magnitude, powers of two and their neighbours, and
+ * subnormals. */
 static void numbers_print_in_their_shortest_round_trip_form(void)
 {
     unsigned long long x = 0x9e3779b97f4a7c15ull;
@@ -194,39 +210,29 @@ static void numbers_print_in_their_shortest_round_trip_form(void)
         if (!isfinite(d))
             continue;
         char want[40], got[32];
-        if (d == 0.0)
-            snprintf(want, sizeof want, signbit(d) ? "-0" : "0");
-        else if (fabs(d) < 1e15 && d == (double)(long long)d)
-            snprintf(want, sizeof want, "%lld", (long long)d);
-        else
-            for (int p = 15; p <= 17; p++) {
-                snprintf(want, sizeof want, "%.*g", p, d);
-                if (strtod(want, NULL) == d)
-                    break;
-            }
+        by_definition(d, want);
         api_json_number(d, got);
         if (strcmp(want, got) && wrong++ < 5)
             printf("  %.17g: want %s, got %s\n", d, want, got);
     }
     CHECK(wrong == 0);
-    /* printed again, and again in another order: the numbers the printer remembers (by their
-     * bits, 512 of them, so that 4096 numbers share every place several times) still give
-     * their own text, the same as the first time */
+    /* printed three times, in three orders: the numbers the printer remembers (by their bits,
+     * 512 of them, so that 4096 numbers share every place several times) still give their own
+     * text by the definition, and its length */
     enum { AGAIN = 4096 };
     static double again[AGAIN];
-    static char first[AGAIN][32];
     for (int k = 0; k < AGAIN; k++) {
         x ^= x << 13, x ^= x >> 7, x ^= x << 17;
         again[k] = k % 2 ? (double)(x % 100000) / 1000.0 + 0.0005 : ldexp((double)(x >> 11), -40);
-        api_json_number(again[k], first[k]);
     }
     int changed = 0;
-    for (int pass = 0; pass < 2; pass++)
+    for (int pass = 0; pass < 3; pass++)
         for (int k = 0; k < AGAIN; k++) {
-            const int i = pass ? AGAIN - 1 - k : (k * 7) % AGAIN;
-            char got[32];
+            const int i = pass == 0 ? k : pass == 1 ? AGAIN - 1 - k : (k * 7) % AGAIN;
+            char want[40], got[32];
+            by_definition(again[i], want);
             const size_t n = api_json_number(again[i], got);
-            changed += strcmp(got, first[i]) != 0 || n != strlen(first[i]);
+            changed += strcmp(got, want) != 0 || n != strlen(want);
         }
     CHECK(changed == 0);
     char b[32];
