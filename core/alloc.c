@@ -1059,51 +1059,71 @@ ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strateg
  * alloc_side_rows' bounds on r give for one drivetrain (side_max, r_interval, fill_result), the
  * same bits, without them. *general: the battery's charge limit binds (rare), and the general
  * path, which holds regeneration to it, must give the result. */
-static ev_status one_drivetrain(const alloc_vehicle *v, const alloc_request *req, alloc_rows *rows,
-                                const caps *cp, alloc_result *out, bool *general, ev_err *err)
+ev_status alloc_one_side(const alloc_vehicle *v, const dt_row *row, alloc_rows *kept, double speed,
+                         double demand, double cap_nm, double charge_power_max_w, alloc_one *out,
+                         bool *general, ev_err *err)
 {
-    const double speed = req->speed_m_s, demand = req->side_torque_nm;
-    const bool front = v->front.dt != NULL, braking = demand < 0.0;
-    const alloc_axle *a = front ? &v->front : &v->rear;
-    alloc_rows own;
-    alloc_rows *kept = rows && rows->speed_m_s == speed && rows->keep ? rows : NULL;
-    if (!rows || rows->speed_m_s != speed) {
-        alloc_rows_at(v, speed, &own);
-        rows = &own;
-    }
-    const dt_row *row = front ? &rows->front : &rows->rear;
-    const double e = row_env(a, row, braking), t_max = ev_min(e, front ? cp->front : cp->rear);
+    const bool braking = demand < 0.0;
+    const alloc_axle *a = v->front.dt ? &v->front : &v->rear;
+    const double e = row_env(a, row, braking), t_max = ev_min(e, cap_nm);
     const double tau =
         braking ? ev_max(regen_fade(v, speed) * demand, -t_max) : ev_min(demand, t_max);
     if (tau != 0.0 && !(fabs(tau) <= t_max * (1.0 + 1e-12)))
         return beyond_drivetrains(tau, speed, err);
-    const double r = tau != 0.0 ? (front ? 1.0 : 0.0) : 0.5;
     wheel_eval w;
     const double t = tau == 0.0 ? 0.0 : tau; /* r tau or (1 - r) tau: tau */
     const ev_status st = kept ? wheel_loss_kept(a, row, kept, t, v->dc_voltage_v, &w, err)
                               : wheel_loss(a, row, t, v->dc_voltage_v, &w, err);
     if (st != EV_OK)
         return st;
-    if (braking && -(w.power_w + 0.0) > req->charge_power_max_w) {
-        *general = true;
-        return EV_OK;
+    *general = braking && -(w.power_w + 0.0) > charge_power_max_w;
+    out->tau_nm = tau;
+    out->friction_nm = braking ? demand - tau : 0.0;
+    out->loss_w = w.loss_w + 0.0; /* the other axle's +0.0, as fill_result adds it */
+    out->power_elec_w = w.power_w + 0.0;
+    out->motor_w = w.motor_w;
+    out->inverter_w = w.inverter_w;
+    out->gearbox_w = w.gearbox_w;
+    out->capped = !braking && tau < demand * (1.0 - 1e-12);
+    out->cap_bound = out->capped && t_max < ev_min(e, HUGE_VAL);
+    return EV_OK;
+}
+
+/* alloc_side_rows for a car with one drivetrain (alloc_one_side), into an alloc_result. */
+static ev_status one_drivetrain(const alloc_vehicle *v, const alloc_request *req, alloc_rows *rows,
+                                const caps *cp, alloc_result *out, bool *general, ev_err *err)
+{
+    const double speed = req->speed_m_s;
+    const bool front = v->front.dt != NULL;
+    alloc_rows own;
+    alloc_rows *kept = rows && rows->speed_m_s == speed && rows->keep ? rows : NULL;
+    if (!rows || rows->speed_m_s != speed) {
+        alloc_rows_at(v, speed, &own);
+        rows = &own;
     }
+    alloc_one o;
+    const ev_status st =
+        alloc_one_side(v, front ? &rows->front : &rows->rear, kept, speed, req->side_torque_nm,
+                       front ? cp->front : cp->rear, req->charge_power_max_w, &o, general, err);
+    if (st != EV_OK || *general)
+        return st;
+    const double tau = o.tau_nm, r = tau != 0.0 ? (front ? 1.0 : 0.0) : 0.5;
     out->r = r;
     out->front_nm = tau == 0.0 ? 0.0 : r * tau;
     out->rear_nm = tau == 0.0 ? 0.0 : (1.0 - r) * tau;
     out->delivered_nm = tau;
-    out->friction_nm = braking ? demand - tau : 0.0;
-    out->loss_w = w.loss_w + 0.0; /* the other axle's +0.0, as fill_result adds it */
-    out->power_elec_w = w.power_w + 0.0;
-    out->front_motor_w = front ? w.motor_w : 0.0;
-    out->front_inverter_w = front ? w.inverter_w : 0.0;
-    out->front_gearbox_w = front ? w.gearbox_w : 0.0;
-    out->rear_motor_w = front ? 0.0 : w.motor_w;
-    out->rear_inverter_w = front ? 0.0 : w.inverter_w;
-    out->rear_gearbox_w = front ? 0.0 : w.gearbox_w;
-    out->capped = !braking && tau < demand * (1.0 - 1e-12);
+    out->friction_nm = o.friction_nm;
+    out->loss_w = o.loss_w;
+    out->power_elec_w = o.power_elec_w;
+    out->front_motor_w = front ? o.motor_w : 0.0;
+    out->front_inverter_w = front ? o.inverter_w : 0.0;
+    out->front_gearbox_w = front ? o.gearbox_w : 0.0;
+    out->rear_motor_w = front ? 0.0 : o.motor_w;
+    out->rear_inverter_w = front ? 0.0 : o.inverter_w;
+    out->rear_gearbox_w = front ? 0.0 : o.gearbox_w;
+    out->capped = o.capped;
     out->regen_limited = false;
-    out->cap_bound = out->capped && t_max < ev_min(e, HUGE_VAL);
+    out->cap_bound = o.cap_bound;
     return EV_OK;
 }
 

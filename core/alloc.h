@@ -264,4 +264,21 @@ ev_status alloc_side_rows(const alloc_vehicle *v, const alloc_map *map, alloc_st
                           const alloc_request *req, alloc_rows *rows, alloc_result *out,
                           ev_err *err);
 
+/* The side of a car with one drivetrain (front or rear, not both), what alloc_side_rows gives
+ * it, bit for bit, reduced to what a ledger reads: the drivetrain takes the side's torque
+ * within its envelope and the wheel cap cap_nm, braking faded at low speed, whatever the
+ * strategy. row: the drivetrain's row at speed; kept: rows lent that keep motor halves
+ * (alloc_rows.keep) or NULL. No check of the request (alloc_side_rows makes them). *general:
+ * the charging power is beyond charge_power_max_w, which only alloc_side_rows' general path
+ * holds it to; out is then not to be used. */
+typedef struct alloc_one {
+    double tau_nm;      /* delivered side torque (the axle's) */
+    double friction_nm; /* left to the friction brakes (<= 0) */
+    double loss_w, power_elec_w, motor_w, inverter_w, gearbox_w;
+    bool capped, cap_bound; /* as alloc_result's */
+} alloc_one;
+ev_status alloc_one_side(const alloc_vehicle *v, const dt_row *row, alloc_rows *kept, double speed,
+                         double demand, double cap_nm, double charge_power_max_w, alloc_one *out,
+                         bool *general, ev_err *err);
+
 #endif

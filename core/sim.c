@@ -145,28 +145,34 @@ static void hist_add(const axle_book *b, sim_axle *ax, double v, double tau, dou
     ax->hist_s[i][j] += dt;
 }
 
-/* Per-axle bookkeeping of one side's result, counted mult times (2: both sides alike), at
- * wheel speed w. */
+/* Axle k's bookkeeping of one side's wheel torque tau and drivetrain loss, counted mult times
+ * (2: both sides alike), at wheel speed w. */
+static inline void axle_add(sim_ctx *c, int k, double tau, double loss, double mult, double v,
+                            double w, double dt)
+{
+    const double h = 0.5 * mult * dt; /* one wheel's share of the step's time */
+    sim_axle *ax = &c->res->axle[k];
+    const double p = mult * (tau * w + loss);
+    ax->energy_out_j += ev_max(p, 0.0) * dt;
+    ax->energy_in_j += ev_max(-p, 0.0) * dt;
+    ax->loss_j += mult * loss * dt;
+    if (tau != 0.0)
+        ax->active_s += h;
+    else if (v > 0.0)
+        ax->idle_s += h;
+    hist_add(&c->book[k], ax, v, tau, h);
+}
+
+/* Per-axle bookkeeping of one side's result (axle_add for each axle with a drivetrain). */
 static void axle_account(sim_ctx *c, const alloc_result *r, double mult, double v, double w,
                          double dt)
 {
-    const double h = 0.5 * mult * dt; /* one wheel's share of the step's time */
     for (int k = 0; k < 2; k++) {
         if (!c->book[k].present)
             continue;
         const double loss = k == 0 ? r->front_motor_w + r->front_inverter_w + r->front_gearbox_w
                                    : r->rear_motor_w + r->rear_inverter_w + r->rear_gearbox_w;
-        const double tau = k == 0 ? r->front_nm : r->rear_nm;
-        sim_axle *ax = &c->res->axle[k];
-        const double p = mult * (tau * w + loss);
-        ax->energy_out_j += ev_max(p, 0.0) * dt;
-        ax->energy_in_j += ev_max(-p, 0.0) * dt;
-        ax->loss_j += mult * loss * dt;
-        if (tau != 0.0)
-            ax->active_s += h;
-        else if (v > 0.0)
-            ax->idle_s += h;
-        hist_add(&c->book[k], ax, v, tau, h);
+        axle_add(c, k, k == 0 ? r->front_nm : r->rear_nm, loss, mult, v, w, dt);
     }
 }
 
@@ -190,9 +196,12 @@ static ev_status allocate_sides(sim_ctx *c, bool still, double v, double tau_tot
         if (st != EV_OK)
             return st;
     }
+    /* Beyond the drivetrains' speed limit (a cycle faster than the car) they give no torque,
+     * neither traction (missed) nor regeneration (the friction brakes brake); they idle at
+     * their limit. */
     const bool too_fast = v > c->v_dt_max;
     for (int k = 0; k < sd->n; k++) {
-        const double t = too_fast && sd->tau[k] > 0.0 ? 0.0 : sd->tau[k];
+        const double t = too_fast ? 0.0 : sd->tau[k];
         const ev_status st = allocate(c, too_fast ? c->v_dt_max : v, t, decel, wc, rows, p_dis,
                                       p_chg, &sd->r[k], err);
         if (st != EV_OK)
@@ -333,31 +342,82 @@ static void vehicle_copy(sim_result *dst, const sim_result *src)
     dst->distance_m = src->distance_m;
 }
 
+/* What a step's sides sum to, for the ledger (ledger_add). */
+typedef struct step_sums {
+    double p_sides;                        /* electrical power of the drivetrains */
+    double motor_w, inverter_w, gearbox_w; /* their losses */
+    double unmet_j, friction_j;            /* traction not delivered; the friction brakes' */
+    bool capped, limited, bound;           /* missed the trace; regen held back; a cap bound */
+} step_sums;
+
+/* The battery's side of a step whose drivetrains draw s->p_sides (p_dis: the pack's discharge
+ * limit before it): the pack's terminal power (*p_term, short of the demand by *p_short) and
+ * its point (*bp); the next step's DC link. */
+static inline ev_status battery_step(sim_ctx *c, const step_sums *s, double p_dis, double *p_short,
+                                     double *p_term, bat_point *bp, ev_err *err)
+{
+    const sim_config *cfg = c->cfg;
+    /* The pack delivers no more than its discharge limit (zero at soc_min): what the aux load,
+     * standby and drag losses would still draw beyond it is not delivered (MODEL.md 4). The
+     * allocation already keeps traction within the limit, so this binds only when those loads
+     * alone exceed it; a relative tolerance keeps the allocator's feasible points untouched. */
+    const double p_want = s->p_sides + cfg->aux_power_w;
+    const double p_allow = ev_fmax(p_dis, 0.0);
+    *p_short = p_want > p_allow * (1.0 + 1e-9) + 1e-9 ? p_want - p_allow : 0.0;
+    *p_term = p_want - *p_short;
+    if (*p_short > 0.0 && p_dis <= 0.0)
+        c->res->soc_min_reached = true;
+    const ev_status st = bat_current_for_power(cfg->bat, &c->bat, *p_term, bp, NULL, err);
+    if (st == EV_OK)
+        c->av.dc_voltage_v = bp->terminal_v; /* the next step's DC link: this one's sag and SOC */
+    return st;
+}
+
+/* The strategy's ledger of a step of demand d (the vehicle's is vehicle_book's): what its
+ * sides summed to (s), the battery's (battery_step); the battery moved on. */
+static inline void ledger_add(sim_ctx *c, const step_demand *d, const step_sums *s, double p_short,
+                              double p_term, const bat_point *bp)
+{
+    sim_result *res = c->res;
+    const double dt = d->dt;
+    if (s->bound) { /* the rare conditions branched on, predicted: no select of 0 each step */
+        res->adhesion_limited_s += dt;
+        res->adhesion_limited_steps++;
+    }
+    res->terminal_j += p_term * dt;
+    res->internal_j += bp->ocv_v * bp->current_a * dt;
+    res->battery_j += bp->loss_w * dt;
+    res->regen_j += ev_fmax(-s->p_sides, 0.0) * dt;
+    res->motor_j += s->motor_w * dt;
+    res->inverter_j += s->inverter_w * dt;
+    res->gearbox_j += s->gearbox_w * dt;
+    res->friction_j += s->friction_j;
+    res->unmet_j += s->unmet_j;
+    if (p_short > 0.0) {
+        res->undelivered_j += p_short * dt;
+        res->undelivered_s += dt;
+    }
+    if (s->capped)
+        res->trace_miss_s += dt;
+    if (s->limited)
+        res->regen_limited_s += dt;
+    bat_state_step(c->cfg->bat, &c->bat, bp->current_a, dt);
+}
+
 /* The ledger of a step whose sides sd the allocation gave (p_dis: the pack's discharge limit
  * before it), with n = sd->n: called with n a constant, so that the common case of both sides
  * alike is compiled without the second side's terms. */
 static inline ev_status step_book(sim_ctx *c, const step_demand *d, const sides *sd, int n,
                                   double p_dis, step_out *o, ev_err *err)
 {
-    const sim_config *cfg = c->cfg;
     sim_result *res = c->res;
     const double v = d->v, dt = d->dt, force = d->force;
-    /* The pack delivers no more than its discharge limit (zero at soc_min): what the aux load,
-     * standby and drag losses would still draw beyond it is not delivered (MODEL.md 4). The
-     * allocation already keeps traction within the limit, so this binds only when those loads
-     * alone exceed it; a relative tolerance keeps the allocator's feasible points untouched. */
-    const double p_sides = SIDES_SUM(sd, n, power_elec_w);
-    const double p_want = p_sides + cfg->aux_power_w;
-    const double p_allow = ev_fmax(p_dis, 0.0);
-    const double p_short = p_want > p_allow * (1.0 + 1e-9) + 1e-9 ? p_want - p_allow : 0.0;
-    const double p_term = p_want - p_short;
-    if (p_short > 0.0 && p_dis <= 0.0)
-        res->soc_min_reached = true;
+    step_sums s = {.p_sides = SIDES_SUM(sd, n, power_elec_w)};
+    double p_short, p_term;
     bat_point bp;
-    const ev_status st = bat_current_for_power(cfg->bat, &c->bat, p_term, &bp, NULL, err);
+    const ev_status st = battery_step(c, &s, p_dis, &p_short, &p_term, &bp, err);
     if (st != EV_OK)
         return st;
-    c->av.dc_voltage_v = bp.terminal_v; /* the next step's DC link: this one's sag and SOC */
     const double w = v * c->inv_r_w;
     double unmet = 0.0, friction = 0.0;
     bool capped = d->beyond_adhesion, limited = false, bound = d->beyond_adhesion;
@@ -376,41 +436,24 @@ static inline ev_status step_book(sim_ctx *c, const step_demand *d, const sides 
         res->single_axle_s += front_on != rear_on ? dt : 0.0;
     }
     /* the sides' sums once (the ledger's and the trace's) */
-    const double motor_w = SIDES_SUM(sd, n, front_motor_w) + SIDES_SUM(sd, n, rear_motor_w);
-    const double inverter_w =
-        SIDES_SUM(sd, n, front_inverter_w) + SIDES_SUM(sd, n, rear_inverter_w);
-    const double gearbox_w = SIDES_SUM(sd, n, front_gearbox_w) + SIDES_SUM(sd, n, rear_gearbox_w);
-    if (bound) { /* the rare conditions branched on, predicted: no select of 0 each step */
-        res->adhesion_limited_s += dt;
-        res->adhesion_limited_steps++;
-    }
-    res->terminal_j += p_term * dt;
-    res->internal_j += bp.ocv_v * bp.current_a * dt;
-    res->battery_j += bp.loss_w * dt;
-    res->regen_j += ev_fmax(-p_sides, 0.0) * dt;
-    res->motor_j += motor_w * dt;
-    res->inverter_j += inverter_w * dt;
-    res->gearbox_j += gearbox_w * dt;
-    res->friction_j += friction;
-    res->unmet_j += unmet;
-    if (p_short > 0.0) {
-        res->undelivered_j += p_short * dt;
-        res->undelivered_s += dt;
-    }
-    if (capped)
-        res->trace_miss_s += dt;
-    if (limited)
-        res->regen_limited_s += dt;
-    bat_state_step(cfg->bat, &c->bat, bp.current_a, dt);
+    s.motor_w = SIDES_SUM(sd, n, front_motor_w) + SIDES_SUM(sd, n, rear_motor_w);
+    s.inverter_w = SIDES_SUM(sd, n, front_inverter_w) + SIDES_SUM(sd, n, rear_inverter_w);
+    s.gearbox_w = SIDES_SUM(sd, n, front_gearbox_w) + SIDES_SUM(sd, n, rear_gearbox_w);
+    s.unmet_j = unmet;
+    s.friction_j = friction;
+    s.capped = capped;
+    s.limited = limited;
+    s.bound = bound;
+    ledger_add(c, d, &s, p_short, p_term, &bp);
     if (!o) /* no trace and no driver reads it */
         return EV_OK;
     const double half = 0.5 * sd->mult;
     *o = (step_out){half * (sd->r[0].front_nm + (n == 2 ? sd->r[1].front_nm : 0.0)),
                     half * (sd->r[0].rear_nm + (n == 2 ? sd->r[1].rear_nm : 0.0)),
                     n == 2 ? 0.5 * (sd->r[0].r + sd->r[1].r) : sd->r[0].r,
-                    motor_w,
-                    inverter_w,
-                    gearbox_w,
+                    s.motor_w,
+                    s.inverter_w,
+                    s.gearbox_w,
                     bp.loss_w,
                     bp.current_a,
                     force - unmet / (v * dt > 0.0 ? v * dt : 1.0)};
@@ -432,6 +475,96 @@ static ev_status step_alloc(sim_ctx *c, step_demand *d, sides *sd, double *p_dis
         res->soc_max_reached = true;
     return allocate_sides(c, d->still, v, tau, d->yaw, ev_fmax(-a, 0.0), &d->wc, d->at, *p_dis,
                           p_chg, sd, err);
+}
+
+/* A step of a run on a car with one drivetrain, no yaw moment and no trace (lean_run): its
+ * side from alloc_one_side, what alloc_side_rows gives such a car bit for bit, booked without
+ * the sides of the general path; the steps that path must take (standing still, a charge or
+ * discharge limit that binds, a request alloc_side_rows refuses) are its (general). */
+typedef struct lean_side {
+    alloc_one one;
+    double side_nm; /* the side's demand */
+    bool capped;    /* one.capped, or traction asked beyond the drivetrains' speed */
+    bool general;   /* the general path's sides hold the step */
+} lean_side;
+
+/* Whether every run of c[0..n-1] may take lean steps. */
+static bool lean_runs(const sim_ctx *c, size_t n, sim_trace *const *t)
+{
+    for (size_t i = 0; i < n; i++)
+        if ((t && t[i]) || c[i].cfg->yaw_moment_nm || !c[i].av.front.dt == !c[i].av.rear.dt)
+            return false;
+    return true;
+}
+
+/* step_alloc on a lean run: *ls, or where ls->general, the general path's sides *sd. */
+static ev_status lean_alloc(sim_ctx *c, step_demand *d, lean_side *ls, sides *sd, double *p_dis,
+                            ev_err *err)
+{
+    ls->general = true;
+    if (d->still)
+        return step_alloc(c, d, sd, p_dis, err);
+    const sim_config *cfg = c->cfg;
+    sim_result *res = c->res;
+    const double v = d->v, tau = d->tau, aux = cfg->aux_power_w;
+    double p_chg;
+    bat_power_limits(cfg->bat, &c->bat, p_dis, &p_chg);
+    if (tau > 0.0 && *p_dis <= 0.0)
+        res->soc_min_reached = true;
+    if (tau < 0.0 && p_chg <= 0.0)
+        res->soc_max_reached = true;
+    /* allocate_sides' and allocate's request: one side, held to the drivetrains' speed */
+    const bool too_fast = v > c->v_dt_max, front = c->av.front.dt != NULL;
+    const double side = 0.5 * tau, t = too_fast ? 0.0 : side; /* allocate_sides' */
+    const double speed = too_fast ? c->v_dt_max : v;
+    const double charge_max = t < 0.0 ? ev_fmax(0.5 * (p_chg + aux), 0.0) : HUGE_VAL;
+    bool general = !(speed >= 0.0 && isfinite(speed) && isfinite(t) && d->wc.front >= 0.0 &&
+                     d->wc.rear >= 0.0); /* the general path says what is wrong */
+    if (!general) {
+        alloc_rows *rows = d->at; /* at speed: demand_at */
+        const ev_status st = alloc_one_side(
+            &c->av, front ? &rows->front : &rows->rear, rows->keep ? rows : NULL, speed, t,
+            front ? d->wc.front : d->wc.rear, charge_max, &ls->one, &general, err);
+        if (st != EV_OK)
+            return st;
+        general = general || (t > 0.0 && !(2.0 * ls->one.power_elec_w + aux <= *p_dis));
+    }
+    if (general)
+        return allocate_sides(c, false, v, tau, 0.0, ev_fmax(-d->a, 0.0), &d->wc, d->at, *p_dis,
+                              p_chg, sd, err);
+    ls->general = false;
+    ls->side_nm = side;
+    ls->capped = ls->one.capped || (too_fast && side > 0.0);
+    return EV_OK;
+}
+
+/* step_book on a lean step (ls not general): both sides alike, one axle. */
+static inline ev_status lean_book(sim_ctx *c, const step_demand *d, const lean_side *ls,
+                                  double p_dis, ev_err *err)
+{
+    const double v = d->v, dt = d->dt, mult = 2.0;
+    const alloc_one *r = &ls->one;
+    step_sums s = {.p_sides = mult * r->power_elec_w};
+    double p_short, p_term;
+    bat_point bp;
+    const ev_status st = battery_step(c, &s, p_dis, &p_short, &p_term, &bp, err);
+    if (st != EV_OK)
+        return st;
+    const double w = v * c->inv_r_w, miss = ls->side_nm - r->tau_nm;
+    s.unmet_j = 0.0 + (ls->side_nm > 0.0 ? mult * miss * w * dt : 0.0);
+    s.friction_j = 0.0 + (ls->side_nm < 0.0 ? -mult * miss * w * dt : 0.0);
+    s.capped = d->beyond_adhesion || ls->capped;
+    s.limited = false;
+    s.bound = d->beyond_adhesion || r->cap_bound;
+    const int k = c->book[0].present ? 0 : 1;
+    axle_add(c, k, r->tau_nm == 0.0 ? 0.0 : r->tau_nm, r->motor_w + r->inverter_w + r->gearbox_w,
+             mult, v, w, dt);
+    /* the other axle's terms, 0 */
+    s.motor_w = mult * r->motor_w + 0.0;
+    s.inverter_w = mult * r->inverter_w + 0.0;
+    s.gearbox_w = mult * r->gearbox_w + 0.0;
+    ledger_add(c, d, &s, p_short, p_term, &bp);
+    return EV_OK;
 }
 
 /* The ledger of a step_alloc'ed step: battery and the strategy's books (the vehicle's are
@@ -511,6 +644,8 @@ static ev_status run_backward(sim_ctx *c, size_t n, const size_t *lead, const cy
     sides sd[SIM_STRATEGIES_MAX];
     double p_dis[SIM_STRATEGIES_MAX];
     step_demand d[SIM_STRATEGIES_MAX];
+    lean_side ls[SIM_STRATEGIES_MAX];
+    const bool lean = lean_runs(c, n, t);
     size_t lead_of[SIM_STRATEGIES_MAX], runs_of[SIM_STRATEGIES_MAX] = {0};
     for (size_t i = 0; i < n; i++) {
         lead_of[i] = lead ? lead[i] : 0;
@@ -538,11 +673,19 @@ static ev_status run_backward(sim_ctx *c, size_t n, const size_t *lead, const cy
             vehicle_book(&c[g], &d[g], c[g].res);
         }
         for (size_t i = 0; i < n; i++) {
-            const ev_status st = step_alloc(&c[i], &d[lead_of[i]], &sd[i], &p_dis[i], err);
+            const ev_status st =
+                lean ? lean_alloc(&c[i], &d[lead_of[i]], &ls[i], &sd[i], &p_dis[i], err)
+                     : step_alloc(&c[i], &d[lead_of[i]], &sd[i], &p_dis[i], err);
             if (st != EV_OK)
                 return st;
         }
         for (size_t i = 0; i < n; i++) {
+            if (lean && !ls[i].general) {
+                const ev_status st = lean_book(&c[i], &d[lead_of[i]], &ls[i], p_dis[i], err);
+                if (st != EV_OK)
+                    return st;
+                continue;
+            }
             sim_trace *ti = t ? t[i] : NULL;
             trace_put(ti, k, cyc->time_s[k], cyc->speed_m_s[k], &o[i], &c[i].bat);
             const ev_status st =

@@ -49,11 +49,11 @@ static bat_params pack(void)
                         .charge_efficiency = 0.9};
 }
 
-static dt_model *poly_dt(double peak_nm, double peak_w)
+static dt_model *poly_dt_to(double peak_nm, double peak_w, double max_rpm)
 {
     const dt_spec s = {
         .motor = {.tech = MOT_PMSM,
-                  .ratings = {peak_nm, peak_w, 16000 * 2 * EV_PI / 60, peak_nm / 2, peak_w / 2,
+                  .ratings = {peak_nm, peak_w, max_rpm * 2 * EV_PI / 60, peak_nm / 2, peak_w / 2,
                               1.0},
                   .kind = MOT_LOSS_POLYNOMIAL,
                   .dc_voltage_v = 370,
@@ -62,6 +62,11 @@ static dt_model *poly_dt(double peak_nm, double peak_w)
         .gearbox = {10.5, 0.98, 0.04, 3.5e-5, false, 0.005},
         .wheel_radius_m = R_W};
     return dt_model_create(&s, NULL);
+}
+
+static dt_model *poly_dt(double peak_nm, double peak_w)
+{
+    return poly_dt_to(peak_nm, peak_w, 16000);
 }
 
 typedef struct car {
@@ -482,6 +487,73 @@ static void runs_of_different_cars_stepped_together_give_what_each_gives_alone(v
     car_free(&m);
 }
 
+/* A car with one drivetrain, no yaw moment and untraced, takes its own short step (sim.c
+ * lean_alloc, lean_book); traced, the general one: both give the same bits, for every
+ * strategy alone and stepped together (the motor halves kept in the step's rows), front- or
+ * rear-driven, one motor per wheel or one per axle, where the battery's discharge or charge
+ * limit binds, where the pack runs empty or full, and on a cycle faster than the drivetrain. */
+static void one_drivetrain_books_the_same_traced_or_not(void)
+{
+    static double tt[601], vv[601], gg[601];
+    for (int k = 0; k <= 600; k++) { /* 20 m/s down an 8 % grade: the pack fills */
+        tt[k] = k;
+        vv[k] = k == 0 ? 0.0 : 20.0;
+        gg[k] = -atan(0.08);
+    }
+    const cyc_trace down = {"downhill", "", 601, tt, vv, gg};
+    const alloc_strategy s[] = {ALLOC_ED, ALLOC_SA, ALLOC_CA, ALLOC_ICA, ALLOC_OPT};
+    enum { NS = sizeof s / sizeof s[0], VARIANTS = 8 };
+    for (int variant = 0; variant < VARIANTS; variant++) {
+        car c;
+        car_init(&c, 200, 80000);
+        dt_model *slow = poly_dt_to(200, 80000, 8000); /* 28.7 m/s: US06 reaches 35.9 */
+        const alloc_axle one = {variant == 7 ? slow : c.dt, variant == 2};
+        const bool rear = variant == 1;
+        c.alloc.front = rear ? (alloc_axle){NULL, false} : one;
+        c.alloc.rear = rear ? one : (alloc_axle){NULL, false};
+        c.alloc.primary = rear ? ALLOC_REAR : ALLOC_FRONT;
+        alloc_map_free(c.map);
+        c.map = alloc_map_create(&c.alloc, 21, 21, NULL);
+        c.cfg.map = c.map;
+        if (variant == 3)
+            c.bat.max_discharge_current_a = 60.0; /* traction held to the pack */
+        if (variant == 4)
+            c.bat.max_charge_current_a = 20.0; /* regeneration held to the pack */
+        if (variant == 5) {                    /* the pack runs empty */
+            c.cfg.soc_initial = 0.052;
+            c.cfg.aux_power_w = 20000.0;
+        }
+        if (variant == 6)
+            c.cfg.soc_initial = 0.99;
+        const cyc_trace *u = variant == 6 ? &down : cyc_builtin_find("us06");
+        double *soc = calloc(u->n, sizeof *soc);
+        sim_result traced[NS], lean[NS], together[NS];
+        for (int i = 0; i < NS; i++) {
+            sim_trace t = {.soc = soc};
+            CHECK(sim_run(&c.cfg, u, s[i], &traced[i], &t, NULL) == EV_OK);
+            CHECK(sim_run(&c.cfg, u, s[i], &lean[i], NULL, NULL) == EV_OK);
+            CHECK(memcmp(&traced[i], &lean[i], sizeof lean[i]) == 0);
+        }
+        CHECK(sim_run_strategies(&c.cfg, u, s, NS, together, NULL, NULL) == EV_OK);
+        for (int i = 0; i < NS; i++)
+            CHECK(memcmp(&traced[i], &together[i], sizeof lean[i]) == 0);
+        const sim_result *r = &lean[0];
+        CHECK(r->motor_j > 0.0 && fabs(r->residual) < 1e-12); /* beyond the speed limit too */
+        CHECK(r->axle[rear ? 1 : 0].loss_j > 0.0 && r->axle[rear ? 0 : 1].loss_j == 0.0);
+        if (variant == 3 || variant == 7)
+            CHECK(r->unmet_j > 0.0 && r->trace_miss_s > 0.0);
+        if (variant == 4)
+            CHECK(r->regen_limited_s > 0.0);
+        if (variant == 5)
+            CHECK(r->soc_min_reached && r->undelivered_j > 0.0);
+        if (variant == 6)
+            CHECK(r->soc_max_reached);
+        free(soc);
+        dt_model_free(slow);
+        car_free(&c);
+    }
+}
+
 /* A drivetrain whose loss is k T^2 at its wheel (ideal inverter, lossless gearbox), no idle. */
 static dt_model *quad_dt(double k)
 {
@@ -594,6 +666,7 @@ int main(void)
 {
     strategies_stepped_together_give_what_each_gives_alone();
     runs_of_different_cars_stepped_together_give_what_each_gives_alone();
+    one_drivetrain_books_the_same_traced_or_not();
     a_yaw_moment_costs_energy_and_keeps_the_ledger_closed();
     forward_model_reports_the_speed_error_of_an_underpowered_car();
     road_energy_matches_a_closed_form_sum_over_the_steps();
