@@ -1127,17 +1127,24 @@ static ev_status one_drivetrain(const alloc_vehicle *v, const alloc_request *req
     return EV_OK;
 }
 
-ev_status alloc_side_rows(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
-                          const alloc_request *req, alloc_rows *rows, alloc_result *out,
-                          ev_err *err)
+/* What alloc_request_valid found wrong with req. */
+static ev_status request_error(const alloc_request *req, ev_err *err)
 {
     const double speed = req->speed_m_s, demand = req->side_torque_nm;
     if (!(speed >= 0.0 && isfinite(speed) && isfinite(demand)))
         return ev_err_set(err, EV_EINVAL, "speed_m_s", "request %.3g m/s, %.3g N m is not valid",
                           speed, demand);
-    if (!(req->front_cap_nm >= 0.0 && req->rear_cap_nm >= 0.0))
-        return ev_err_set(err, EV_EINVAL, "front_cap_nm", "wheel caps %g and %g N m must be >= 0",
-                          req->front_cap_nm, req->rear_cap_nm);
+    return ev_err_set(err, EV_EINVAL, "front_cap_nm", "wheel caps %g and %g N m must be >= 0",
+                      req->front_cap_nm, req->rear_cap_nm);
+}
+
+ev_status alloc_side_rows(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
+                          const alloc_request *req, alloc_rows *rows, alloc_result *out,
+                          ev_err *err)
+{
+    const double speed = req->speed_m_s, demand = req->side_torque_nm;
+    if (!alloc_request_valid(speed, demand, req->front_cap_nm, req->rear_cap_nm))
+        return request_error(req, err);
     if (alloc_strategy_needs_map(s) && !map)
         return ev_err_set(err, EV_EINVAL, "map", "%s needs the allocation map",
                           alloc_strategy_name(s));

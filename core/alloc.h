@@ -26,6 +26,7 @@
 #include "dt.h"
 #include "ev.h"
 
+#include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
 
@@ -227,6 +228,15 @@ bool alloc_map_ca_single_axle(const alloc_map *m, double speed_m_s, double tau_n
  * tau is beyond the envelopes. */
 ev_status alloc_split(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s, double speed,
                       double tau, double lo_extra, alloc_result *out, ev_err *err);
+
+/* Whether alloc_side takes a request: speed finite and >= 0, side torque finite, wheel caps
+ * >= 0 (HUGE_VAL: none). */
+static inline bool alloc_request_valid(double speed_m_s, double side_torque_nm, double front_cap_nm,
+                                       double rear_cap_nm)
+{
+    return speed_m_s >= 0.0 && speed_m_s < HUGE_VAL && fabs(side_torque_nm) < HUGE_VAL &&
+           front_cap_nm >= 0.0 && rear_cap_nm >= 0.0;
+}
 
 /* Allocate one side's demand with a strategy; map is needed for CA and ICA. Traction beyond
  * the envelopes is capped (result says so); braking is regenerative up to the envelopes, the

@@ -518,8 +518,8 @@ static ev_status lean_alloc(sim_ctx *c, step_demand *d, lean_side *ls, sides *sd
     const double side = 0.5 * tau, t = too_fast ? 0.0 : side; /* allocate_sides' */
     const double speed = too_fast ? c->v_dt_max : v;
     const double charge_max = t < 0.0 ? ev_fmax(0.5 * (p_chg + aux), 0.0) : HUGE_VAL;
-    bool general = !(speed >= 0.0 && isfinite(speed) && isfinite(t) && d->wc.front >= 0.0 &&
-                     d->wc.rear >= 0.0); /* the general path says what is wrong */
+    /* the general path says what is wrong */
+    bool general = !alloc_request_valid(speed, t, d->wc.front, d->wc.rear);
     if (!general) {
         alloc_rows *rows = d->at; /* at speed: demand_at */
         const ev_status st = alloc_one_side(
