@@ -164,8 +164,8 @@ static inline void axle_add(sim_ctx *c, int k, double tau, double loss, double m
 }
 
 /* Per-axle bookkeeping of one side's result (axle_add for each axle with a drivetrain). */
-static void axle_account(sim_ctx *c, const alloc_result *r, double mult, double v, double w,
-                         double dt)
+static inline void axle_account(sim_ctx *c, const alloc_result *r, double mult, double v, double w,
+                                double dt)
 {
     for (int k = 0; k < 2; k++) {
         if (!c->book[k].present)
@@ -529,9 +529,8 @@ static ev_status lean_alloc(sim_ctx *c, step_demand *d, lean_side *ls, sides *sd
             return st;
         general = general || (t > 0.0 && !(2.0 * ls->one.power_elec_w + aux <= *p_dis));
     }
-    if (general)
-        return allocate_sides(c, false, v, tau, 0.0, ev_fmax(-d->a, 0.0), &d->wc, d->at, *p_dis,
-                              p_chg, sd, err);
+    if (general) /* its battery limits again: the same, and one path into allocate_sides */
+        return step_alloc(c, d, sd, p_dis, err);
     ls->general = false;
     ls->side_nm = side;
     ls->capped = ls->one.capped || (too_fast && side > 0.0);
@@ -624,6 +623,30 @@ static double yaw_at(const sim_config *cfg, size_t k)
     return cfg->yaw_moment_nm ? 0.5 * (cfg->yaw_moment_nm[k] + cfg->yaw_moment_nm[k + 1]) : 0.0;
 }
 
+/* A step of n runs that take lean steps (lean_runs; their demands d[lead_of[i]] worked out):
+ * every run's allocation, then every run's battery and ledger, as run_backward's. Kept out of
+ * line: run_backward's general loop, inlined in it, stays as the inliner sees it without. */
+static __attribute__((noinline)) ev_status lean_steps(sim_ctx *c, size_t n, const size_t *lead_of,
+                                                      step_demand *d, ev_err *err)
+{
+    lean_side ls[SIM_STRATEGIES_MAX];
+    sides sd[SIM_STRATEGIES_MAX];
+    double p_dis[SIM_STRATEGIES_MAX];
+    for (size_t i = 0; i < n; i++) {
+        const ev_status st = lean_alloc(&c[i], &d[lead_of[i]], &ls[i], &sd[i], &p_dis[i], err);
+        if (st != EV_OK)
+            return st;
+    }
+    for (size_t i = 0; i < n; i++) {
+        const ev_status st = ls[i].general
+                                 ? step_finish(&c[i], &d[lead_of[i]], &sd[i], p_dis[i], NULL, err)
+                                 : lean_book(&c[i], &d[lead_of[i]], &ls[i], p_dis[i], err);
+        if (st != EV_OK)
+            return st;
+    }
+    return EV_OK;
+}
+
 /* Whether runs a and b have the same rows at every speed: the same drivetrain models on the
  * same axles, and the same speed limit of the drivetrains. */
 static bool same_rows(const sim_ctx *a, const sim_ctx *b)
@@ -644,7 +667,6 @@ static ev_status run_backward(sim_ctx *c, size_t n, const size_t *lead, const cy
     sides sd[SIM_STRATEGIES_MAX];
     double p_dis[SIM_STRATEGIES_MAX];
     step_demand d[SIM_STRATEGIES_MAX];
-    lean_side ls[SIM_STRATEGIES_MAX];
     const bool lean = lean_runs(c, n, t);
     size_t lead_of[SIM_STRATEGIES_MAX], runs_of[SIM_STRATEGIES_MAX] = {0};
     for (size_t i = 0; i < n; i++) {
@@ -672,20 +694,18 @@ static ev_status run_backward(sim_ctx *c, size_t n, const size_t *lead, const cy
                                                 their motor halves (alloc_rows) */
             vehicle_book(&c[g], &d[g], c[g].res);
         }
+        if (lean) {
+            const ev_status st = lean_steps(c, n, lead_of, d, err);
+            if (st != EV_OK)
+                return st;
+            continue;
+        }
         for (size_t i = 0; i < n; i++) {
-            const ev_status st =
-                lean ? lean_alloc(&c[i], &d[lead_of[i]], &ls[i], &sd[i], &p_dis[i], err)
-                     : step_alloc(&c[i], &d[lead_of[i]], &sd[i], &p_dis[i], err);
+            const ev_status st = step_alloc(&c[i], &d[lead_of[i]], &sd[i], &p_dis[i], err);
             if (st != EV_OK)
                 return st;
         }
         for (size_t i = 0; i < n; i++) {
-            if (lean && !ls[i].general) {
-                const ev_status st = lean_book(&c[i], &d[lead_of[i]], &ls[i], p_dis[i], err);
-                if (st != EV_OK)
-                    return st;
-                continue;
-            }
             sim_trace *ti = t ? t[i] : NULL;
             trace_put(ti, k, cyc->time_s[k], cyc->speed_m_s[k], &o[i], &c[i].bat);
             const ev_status st =
