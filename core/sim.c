@@ -106,6 +106,21 @@ static double traction_excess(const void *ctx, double tau)
     return excess;
 }
 
+/* The charging power one side may take (alloc_request.charge_power_max_w) at side torque tau:
+ * half of what the pack takes beyond the aux load (p_chg: its charge limit), none asked
+ * (HUGE_VAL) for traction. */
+static inline double side_charge_max_w(const sim_ctx *c, double tau, double p_chg)
+{
+    return tau < 0.0 ? ev_fmax(0.5 * (p_chg + c->cfg->aux_power_w), 0.0) : HUGE_VAL;
+}
+
+/* Whether a side's traction torque tau drawing power_w per side keeps, with the aux load,
+ * within the pack's discharge limit p_dis (braking and idling always do). */
+static inline bool within_discharge(const sim_ctx *c, double tau, double power_w, double p_dis)
+{
+    return tau <= 0.0 || 2.0 * power_w + c->cfg->aux_power_w <= p_dis;
+}
+
 /* Allocate a side torque at speed v (the rows' speed) and hold traction within the battery's
  * discharge power. */
 static ev_status allocate(sim_ctx *c, double v, double tau, double decel, const wheel_caps *wc,
@@ -115,10 +130,9 @@ static ev_status allocate(sim_ctx *c, double v, double tau, double decel, const 
     const double aux = c->cfg->aux_power_w;
     alloc_request req = request(v, tau, wc);
     req.decel_m_s2 = decel;
-    if (tau < 0.0)
-        req.charge_power_max_w = ev_fmax(0.5 * (p_chg + aux), 0.0);
+    req.charge_power_max_w = side_charge_max_w(c, tau, p_chg);
     ev_status st = alloc_side_rows(&c->av, c->cfg->map, c->strategy, &req, rows, r, err);
-    if (st != EV_OK || tau <= 0.0 || 2.0 * r->power_elec_w + aux <= p_dis)
+    if (st != EV_OK || within_discharge(c, tau, r->power_elec_w, p_dis))
         return st;
     /* the largest traction the battery allows (each trial is a full allocation, OPT's too) */
     const double hi = r->delivered_nm, excess = 2.0 * r->power_elec_w + aux - p_dis;
@@ -462,22 +476,26 @@ static inline ev_status step_book(sim_ctx *c, const step_demand *d, const sides 
 
 /* A strategy's allocation of the step of demand d: its sides, and the pack's discharge limit
  * it was held to (*p_dis) for the ledger's step_book. */
-static ev_status step_alloc(sim_ctx *c, step_demand *d, sides *sd, double *p_dis, ev_err *err)
+/* The pack's discharge and charge limits before a step of total wheel torque tau (*p_dis,
+ * *p_chg); the SOC window's flags where a limit at its end meets the step's demand. */
+static inline void step_limits(sim_ctx *c, double tau, double *p_dis, double *p_chg)
 {
-    const sim_config *cfg = c->cfg;
-    sim_result *res = c->res;
-    const double v = d->v, a = d->a, tau = d->tau;
-    double p_chg;
-    bat_power_limits(cfg->bat, &c->bat, p_dis, &p_chg);
+    bat_power_limits(c->cfg->bat, &c->bat, p_dis, p_chg);
     if (tau > 0.0 && *p_dis <= 0.0) /* rare: branched on, not or-ed in each step */
-        res->soc_min_reached = true;
-    if (tau < 0.0 && p_chg <= 0.0)
-        res->soc_max_reached = true;
-    return allocate_sides(c, d->still, v, tau, d->yaw, ev_fmax(-a, 0.0), &d->wc, d->at, *p_dis,
-                          p_chg, sd, err);
+        c->res->soc_min_reached = true;
+    if (tau < 0.0 && *p_chg <= 0.0)
+        c->res->soc_max_reached = true;
 }
 
-/* A step of a run on a car with one drivetrain, no yaw moment and no trace (lean_run): its
+static ev_status step_alloc(sim_ctx *c, step_demand *d, sides *sd, double *p_dis, ev_err *err)
+{
+    double p_chg;
+    step_limits(c, d->tau, p_dis, &p_chg);
+    return allocate_sides(c, d->still, d->v, d->tau, d->yaw, ev_fmax(-d->a, 0.0), &d->wc, d->at,
+                          *p_dis, p_chg, sd, err);
+}
+
+/* A step of a run on a car with one drivetrain, no yaw moment and no trace (lean_runs): its
  * side from alloc_one_side, what alloc_side_rows gives such a car bit for bit, booked without
  * the sides of the general path; the steps that path must take (standing still, a charge or
  * discharge limit that binds, a request alloc_side_rows refuses) are its (general). */
@@ -504,30 +522,24 @@ static ev_status lean_alloc(sim_ctx *c, step_demand *d, lean_side *ls, sides *sd
     ls->general = true;
     if (d->still)
         return step_alloc(c, d, sd, p_dis, err);
-    const sim_config *cfg = c->cfg;
-    sim_result *res = c->res;
-    const double v = d->v, tau = d->tau, aux = cfg->aux_power_w;
+    const double v = d->v, tau = d->tau;
     double p_chg;
-    bat_power_limits(cfg->bat, &c->bat, p_dis, &p_chg);
-    if (tau > 0.0 && *p_dis <= 0.0)
-        res->soc_min_reached = true;
-    if (tau < 0.0 && p_chg <= 0.0)
-        res->soc_max_reached = true;
+    step_limits(c, tau, p_dis, &p_chg);
     /* allocate_sides' and allocate's request: one side, held to the drivetrains' speed */
     const bool too_fast = v > c->v_dt_max, front = c->av.front.dt != NULL;
     const double side = 0.5 * tau, t = too_fast ? 0.0 : side; /* allocate_sides' */
     const double speed = too_fast ? c->v_dt_max : v;
-    const double charge_max = t < 0.0 ? ev_fmax(0.5 * (p_chg + aux), 0.0) : HUGE_VAL;
     /* the general path says what is wrong */
     bool general = !alloc_request_valid(speed, t, d->wc.front, d->wc.rear);
     if (!general) {
         alloc_rows *rows = d->at; /* at speed: demand_at */
-        const ev_status st = alloc_one_side(
-            &c->av, front ? &rows->front : &rows->rear, rows->keep ? rows : NULL, speed, t,
-            front ? d->wc.front : d->wc.rear, charge_max, &ls->one, &general, err);
+        const ev_status st =
+            alloc_one_side(&c->av, front ? &rows->front : &rows->rear, rows->keep ? rows : NULL,
+                           speed, t, front ? d->wc.front : d->wc.rear,
+                           side_charge_max_w(c, t, p_chg), &ls->one, &general, err);
         if (st != EV_OK)
             return st;
-        general = general || (t > 0.0 && !(2.0 * ls->one.power_elec_w + aux <= *p_dis));
+        general = general || !within_discharge(c, t, ls->one.power_elec_w, *p_dis);
     }
     if (general) /* its battery limits again: the same, and one path into allocate_sides */
         return step_alloc(c, d, sd, p_dis, err);
