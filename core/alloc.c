@@ -1060,11 +1060,11 @@ ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strateg
  * same bits, without them. *general: the battery's charge limit binds (rare), and the general
  * path, which holds regeneration to it, must give the result. */
 ev_status alloc_one_side(const alloc_vehicle *v, const dt_row *row, alloc_rows *kept, double speed,
-                         double demand, double cap_nm, double charge_power_max_w, alloc_one *out,
+                         double demand, double cap_nm, double charge_power_max_w, alloc_lean *out,
                          bool *general, ev_err *err)
 {
-    const bool braking = demand < 0.0;
-    const alloc_axle *a = v->front.dt ? &v->front : &v->rear;
+    const bool braking = demand < 0.0, front = v->front.dt != NULL;
+    const alloc_axle *a = front ? &v->front : &v->rear;
     const double e = row_env(a, row, braking), t_max = ev_min(e, cap_nm);
     const double tau =
         braking ? ev_max(regen_fade(v, speed) * demand, -t_max) : ev_min(demand, t_max);
@@ -1077,14 +1077,15 @@ ev_status alloc_one_side(const alloc_vehicle *v, const dt_row *row, alloc_rows *
     if (st != EV_OK)
         return st;
     *general = braking && -(w.power_w + 0.0) > charge_power_max_w;
-    out->tau_nm = tau;
-    out->friction_nm = braking ? demand - tau : 0.0;
-    out->loss_w = w.loss_w + 0.0; /* the other axle's +0.0, as fill_result adds it */
-    out->power_elec_w = w.power_w + 0.0;
-    out->motor_w = w.motor_w;
-    out->inverter_w = w.inverter_w;
-    out->gearbox_w = w.gearbox_w;
-    out->capped = !braking && tau < demand * (1.0 - 1e-12);
+    const int k = front ? 0 : 1;
+    *out = (alloc_lean){.delivered_nm = tau,
+                        .loss_w = w.loss_w + 0.0, /* the other axle's +0.0, as fill_result adds */
+                        .power_elec_w = w.power_w + 0.0,
+                        .capped = !braking && tau < demand * (1.0 - 1e-12)};
+    out->axle_nm[k] = t;
+    out->motor_w[k] = w.motor_w;
+    out->inverter_w[k] = w.inverter_w;
+    out->gearbox_w[k] = w.gearbox_w;
     out->cap_bound = out->capped && t_max < ev_min(e, HUGE_VAL);
     return EV_OK;
 }
@@ -1101,29 +1102,90 @@ static ev_status one_drivetrain(const alloc_vehicle *v, const alloc_request *req
         alloc_rows_at(v, speed, &own);
         rows = &own;
     }
-    alloc_one o;
+    alloc_lean o;
     const ev_status st =
         alloc_one_side(v, front ? &rows->front : &rows->rear, kept, speed, req->side_torque_nm,
                        front ? cp->front : cp->rear, req->charge_power_max_w, &o, general, err);
     if (st != EV_OK || *general)
         return st;
-    const double tau = o.tau_nm, r = tau != 0.0 ? (front ? 1.0 : 0.0) : 0.5;
+    const double tau = o.delivered_nm, r = tau != 0.0 ? (front ? 1.0 : 0.0) : 0.5;
     out->r = r;
     out->front_nm = tau == 0.0 ? 0.0 : r * tau;
     out->rear_nm = tau == 0.0 ? 0.0 : (1.0 - r) * tau;
     out->delivered_nm = tau;
-    out->friction_nm = o.friction_nm;
+    out->friction_nm = req->side_torque_nm < 0.0 ? req->side_torque_nm - tau : 0.0;
     out->loss_w = o.loss_w;
     out->power_elec_w = o.power_elec_w;
-    out->front_motor_w = front ? o.motor_w : 0.0;
-    out->front_inverter_w = front ? o.inverter_w : 0.0;
-    out->front_gearbox_w = front ? o.gearbox_w : 0.0;
-    out->rear_motor_w = front ? 0.0 : o.motor_w;
-    out->rear_inverter_w = front ? 0.0 : o.inverter_w;
-    out->rear_gearbox_w = front ? 0.0 : o.gearbox_w;
+    out->front_motor_w = o.motor_w[0];
+    out->front_inverter_w = o.inverter_w[0];
+    out->front_gearbox_w = o.gearbox_w[0];
+    out->rear_motor_w = o.motor_w[1];
+    out->rear_inverter_w = o.inverter_w[1];
+    out->rear_gearbox_w = o.gearbox_w[1];
     out->capped = o.capped;
     out->regen_limited = false;
     out->cap_bound = o.cap_bound;
+    return EV_OK;
+}
+
+/* Two drivetrains: alloc_side_rows' bounds, split and evaluation for them (side_max, the
+ * braking rule's bound on r, split_capped, fill_result), the same bits, into an alloc_lean. */
+ev_status alloc_two_side(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
+                         alloc_rows *rows, double speed, double demand, double decel,
+                         double cap_front, double cap_rear, double charge_power_max_w,
+                         alloc_lean *out, bool *general, ev_err *err)
+{
+    const bool braking = demand < 0.0;
+    const caps cp = {cap_front, cap_rear};
+    side_env env;
+    env.front_row = &rows->front;
+    env.rear_row = &rows->rear;
+    env.lent = rows->keep ? rows : NULL;
+    env.front = row_env(&v->front, env.front_row, braking);
+    env.rear = row_env(&v->rear, env.rear_row, braking);
+    double lo_extra = 0.0, t_max, tau;
+    if (braking) {
+        const double z = ev_fmax(decel, 0.0) / EV_G_M_S2;
+        if (v->braking == ALLOC_BRAKING_FRONT_FIRST)
+            lo_extra = ev_fmin(1.0, v->stability_b_over_l + v->stability_h_over_l * z);
+        t_max = side_max(v, &env, lo_extra, &cp);
+        tau = ev_max(regen_fade(v, speed) * demand, -t_max);
+    } else {
+        t_max = side_max(v, &env, 0.0, &cp);
+        tau = ev_min(demand, t_max);
+    }
+    double lo = 0.5, hi = 0.5;
+    if (tau != 0.0 && !r_interval(v, &env, tau, lo_extra, &cp, &lo, &hi))
+        return beyond_drivetrains(tau, speed, err);
+    const double want = strategy_r(v, map, s, &env, speed, tau, lo, hi);
+    const double r = ev_min(ev_max(want, lo), hi);
+    wheel_eval f, b;
+    const ev_status st = side_eval_in(v, &env, env.lent, tau, r, &f, &b, err);
+    if (st != EV_OK)
+        return st;
+    const bool capped = !braking && tau < demand * (1.0 - 1e-12);
+    bool bound = false;
+    if (tau != 0.0 && r != want && (cp.front < HUGE_VAL || cp.rear < HUGE_VAL)) {
+        double lo0, hi0; /* as split_capped: moved by a cap, or by an envelope? */
+        bound = !r_interval(v, &env, tau, lo_extra, &NO_CAPS, &lo0, &hi0) ||
+                ev_min(ev_max(want, lo0), hi0) != r;
+    }
+    if (capped) /* as alloc_side_rows: the traction a cap held back */
+        bound = bound || t_max < side_max(v, &env, 0.0, &NO_CAPS);
+    out->delivered_nm = tau;
+    out->axle_nm[0] = tau == 0.0 ? 0.0 : r * tau;
+    out->axle_nm[1] = tau == 0.0 ? 0.0 : (1.0 - r) * tau;
+    out->loss_w = f.loss_w + b.loss_w;
+    out->power_elec_w = f.power_w + b.power_w;
+    out->motor_w[0] = f.motor_w;
+    out->inverter_w[0] = f.inverter_w;
+    out->gearbox_w[0] = f.gearbox_w;
+    out->motor_w[1] = b.motor_w;
+    out->inverter_w[1] = b.inverter_w;
+    out->gearbox_w[1] = b.gearbox_w;
+    out->capped = capped;
+    out->cap_bound = bound;
+    *general = braking && -out->power_elec_w > charge_power_max_w;
     return EV_OK;
 }
 

@@ -274,21 +274,35 @@ ev_status alloc_side_rows(const alloc_vehicle *v, const alloc_map *map, alloc_st
                           const alloc_request *req, alloc_rows *rows, alloc_result *out,
                           ev_err *err);
 
+/* A side's allocation reduced to what a ledger reads (alloc_one_side, alloc_two_side): what
+ * alloc_side_rows gives, bit for bit, in these fields. */
+typedef struct alloc_lean {
+    double delivered_nm; /* side torque the drivetrains deliver */
+    double axle_nm[2];   /* at one wheel of the front [0] and the rear [1] axle (alloc_result's
+                            front_nm and rear_nm) */
+    double loss_w;       /* drivetrain losses charged to the side */
+    double power_elec_w; /* electrical power of the side's drivetrains */
+    double motor_w[2], inverter_w[2], gearbox_w[2]; /* front, rear; 0 where no drivetrain */
+    bool capped, cap_bound;                         /* as alloc_result's */
+} alloc_lean;
+
 /* The side of a car with one drivetrain (front or rear, not both), what alloc_side_rows gives
- * it, bit for bit, reduced to what a ledger reads: the drivetrain takes the side's torque
- * within its envelope and the wheel cap cap_nm, braking faded at low speed, whatever the
- * strategy. row: the drivetrain's row at speed; kept: rows lent that keep motor halves
- * (alloc_rows.keep) or NULL. No check of the request (alloc_side_rows makes them). *general:
- * the charging power is beyond charge_power_max_w, which only alloc_side_rows' general path
- * holds it to; out is then not to be used. */
-typedef struct alloc_one {
-    double tau_nm;      /* delivered side torque (the axle's) */
-    double friction_nm; /* left to the friction brakes (<= 0) */
-    double loss_w, power_elec_w, motor_w, inverter_w, gearbox_w;
-    bool capped, cap_bound; /* as alloc_result's */
-} alloc_one;
+ * it: the drivetrain takes the side's torque within its envelope and the wheel cap cap_nm,
+ * braking faded at low speed, whatever the strategy. row: the drivetrain's row at speed; kept:
+ * rows lent that keep motor halves (alloc_rows.keep) or NULL. No check of the request
+ * (alloc_side_rows makes them). *general: the charging power is beyond charge_power_max_w,
+ * which only alloc_side_rows' general path holds it to; out is then not to be used. */
 ev_status alloc_one_side(const alloc_vehicle *v, const dt_row *row, alloc_rows *kept, double speed,
-                         double demand, double cap_nm, double charge_power_max_w, alloc_one *out,
+                         double demand, double cap_nm, double charge_power_max_w, alloc_lean *out,
                          bool *general, ev_err *err);
+
+/* The side of a car with two drivetrains, what alloc_side_rows gives it for the request of
+ * speed, demand, decel (decel_m_s2), wheel caps cap_front and cap_rear and charge_power_max_w,
+ * without the request and the result it assembles. rows: both drivetrains' rows at speed,
+ * lent as to alloc_side_rows. No check of the request; *general as alloc_one_side's. */
+ev_status alloc_two_side(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
+                         alloc_rows *rows, double speed, double demand, double decel,
+                         double cap_front, double cap_rear, double charge_power_max_w,
+                         alloc_lean *out, bool *general, ev_err *err);
 
 #endif

@@ -495,14 +495,14 @@ static ev_status step_alloc(sim_ctx *c, step_demand *d, sides *sd, double *p_dis
                           *p_dis, p_chg, sd, err);
 }
 
-/* A step of a run on a car with one drivetrain, no yaw moment and no trace (lean_runs): its
- * side from alloc_one_side, what alloc_side_rows gives such a car bit for bit, booked without
- * the sides of the general path; the steps that path must take (standing still, a charge or
- * discharge limit that binds, a request alloc_side_rows refuses) are its (general). */
+/* A step of a run with no yaw moment and no trace (lean_runs): its side from alloc_one_side or
+ * alloc_two_side, what alloc_side_rows gives bit for bit, booked without the sides of the
+ * general path; the steps that path must take (standing still, a charge or discharge limit
+ * that binds, a request alloc_side_rows refuses) are its (general). */
 typedef struct lean_side {
-    alloc_one one;
+    alloc_lean a;
     double side_nm; /* the side's demand */
-    bool capped;    /* one.capped, or traction asked beyond the drivetrains' speed */
+    bool capped;    /* a.capped, or traction asked beyond the drivetrains' speed */
     bool general;   /* the general path's sides hold the step */
 } lean_side;
 
@@ -510,7 +510,7 @@ typedef struct lean_side {
 static bool lean_runs(const sim_ctx *c, size_t n, sim_trace *const *t)
 {
     for (size_t i = 0; i < n; i++)
-        if ((t && t[i]) || c[i].cfg->yaw_moment_nm || !c[i].av.front.dt == !c[i].av.rear.dt)
+        if ((t && t[i]) || c[i].cfg->yaw_moment_nm || (!c[i].av.front.dt && !c[i].av.rear.dt))
             return false;
     return true;
 }
@@ -526,54 +526,62 @@ static ev_status lean_alloc(sim_ctx *c, step_demand *d, lean_side *ls, sides *sd
     double p_chg;
     step_limits(c, tau, p_dis, &p_chg);
     /* allocate_sides' and allocate's request: one side, held to the drivetrains' speed */
-    const bool too_fast = v > c->v_dt_max, front = c->av.front.dt != NULL;
+    const bool too_fast = v > c->v_dt_max;
     const double side = 0.5 * tau, t = too_fast ? 0.0 : side; /* allocate_sides' */
     const double speed = too_fast ? c->v_dt_max : v;
     /* the general path says what is wrong */
     bool general = !alloc_request_valid(speed, t, d->wc.front, d->wc.rear);
     if (!general) {
         alloc_rows *rows = d->at; /* at speed: demand_at */
+        const double charge_max = side_charge_max_w(c, t, p_chg);
+        const alloc_vehicle *av = &c->av;
         const ev_status st =
-            alloc_one_side(&c->av, front ? &rows->front : &rows->rear, rows->keep ? rows : NULL,
-                           speed, t, front ? d->wc.front : d->wc.rear,
-                           side_charge_max_w(c, t, p_chg), &ls->one, &general, err);
+            av->front.dt && av->rear.dt
+                ? alloc_two_side(av, c->cfg->map, c->strategy, rows, speed, t, ev_fmax(-d->a, 0.0),
+                                 d->wc.front, d->wc.rear, charge_max, &ls->a, &general, err)
+                : alloc_one_side(av, av->front.dt ? &rows->front : &rows->rear,
+                                 rows->keep ? rows : NULL, speed, t,
+                                 av->front.dt ? d->wc.front : d->wc.rear, charge_max, &ls->a,
+                                 &general, err);
         if (st != EV_OK)
             return st;
-        general = general || !within_discharge(c, t, ls->one.power_elec_w, *p_dis);
+        general = general || !within_discharge(c, t, ls->a.power_elec_w, *p_dis);
     }
     if (general) /* its battery limits again: the same, and one path into allocate_sides */
         return step_alloc(c, d, sd, p_dis, err);
     ls->general = false;
     ls->side_nm = side;
-    ls->capped = ls->one.capped || (too_fast && side > 0.0);
+    ls->capped = ls->a.capped || (too_fast && side > 0.0);
     return EV_OK;
 }
 
-/* step_book on a lean step (ls not general): both sides alike, one axle. */
+/* step_book on a lean step (ls not general): both sides alike. */
 static inline ev_status lean_book(sim_ctx *c, const step_demand *d, const lean_side *ls,
                                   double p_dis, ev_err *err)
 {
     const double v = d->v, dt = d->dt, mult = 2.0;
-    const alloc_one *r = &ls->one;
+    const alloc_lean *r = &ls->a;
     step_sums s = {.p_sides = mult * r->power_elec_w};
     double p_short, p_term;
     bat_point bp;
     const ev_status st = battery_step(c, &s, p_dis, &p_short, &p_term, &bp, err);
     if (st != EV_OK)
         return st;
-    const double w = v * c->inv_r_w, miss = ls->side_nm - r->tau_nm;
+    const double w = v * c->inv_r_w, miss = ls->side_nm - r->delivered_nm;
     s.unmet_j = 0.0 + (ls->side_nm > 0.0 ? mult * miss * w * dt : 0.0);
     s.friction_j = 0.0 + (ls->side_nm < 0.0 ? -mult * miss * w * dt : 0.0);
     s.capped = d->beyond_adhesion || ls->capped;
     s.limited = false;
     s.bound = d->beyond_adhesion || r->cap_bound;
-    const int k = c->book[0].present ? 0 : 1;
-    axle_add(c, k, r->tau_nm == 0.0 ? 0.0 : r->tau_nm, r->motor_w + r->inverter_w + r->gearbox_w,
-             mult, v, w, dt);
-    /* the other axle's terms, 0 */
-    s.motor_w = mult * r->motor_w + 0.0;
-    s.inverter_w = mult * r->inverter_w + 0.0;
-    s.gearbox_w = mult * r->gearbox_w + 0.0;
+    for (int k = 0; k < 2; k++)
+        if (c->book[k].present)
+            axle_add(c, k, r->axle_nm[k], r->motor_w[k] + r->inverter_w[k] + r->gearbox_w[k], mult,
+                     v, w, dt);
+    if (v > 0.0 && c->book[0].present && c->book[1].present)
+        c->res->single_axle_s += (r->axle_nm[0] != 0.0) != (r->axle_nm[1] != 0.0) ? dt : 0.0;
+    s.motor_w = mult * r->motor_w[0] + mult * r->motor_w[1];
+    s.inverter_w = mult * r->inverter_w[0] + mult * r->inverter_w[1];
+    s.gearbox_w = mult * r->gearbox_w[0] + mult * r->gearbox_w[1];
     ledger_add(c, d, &s, p_short, p_term, &bp);
     return EV_OK;
 }

@@ -554,6 +554,87 @@ static void one_drivetrain_books_the_same_traced_or_not(void)
     }
 }
 
+/* A car with two drivetrains, no yaw moment and untraced, takes the short step too (sim.c
+ * lean_alloc with alloc_two_side); traced, the general one: the same bits for every strategy
+ * alone and stepped together, with one model on both axles or two, one axle's motor shared by
+ * its wheels, either axle primary, the R13-H rule or front-first braking, where the battery's
+ * discharge or charge limit binds, where the pack runs empty or full, where adhesion caps the
+ * wheels, and on a cycle faster than a drivetrain. */
+static void two_drivetrains_book_the_same_traced_or_not(void)
+{
+    static double tt[601], vv[601], gg[601];
+    for (int k = 0; k <= 600; k++) { /* 20 m/s down an 8 % grade: the pack fills */
+        tt[k] = k;
+        vv[k] = k == 0 ? 0.0 : 20.0;
+        gg[k] = -atan(0.08);
+    }
+    const cyc_trace down = {"downhill", "", 601, tt, vv, gg};
+    const alloc_strategy s[] = {ALLOC_ED, ALLOC_SA, ALLOC_CA, ALLOC_ICA, ALLOC_OPT};
+    enum { NS = sizeof s / sizeof s[0], VARIANTS = 8 };
+    for (int variant = 0; variant < VARIANTS; variant++) {
+        car c;
+        car_init(&c, 200, 80000);
+        dt_model *other = poly_dt_to(150, 60000, 8000); /* 28.7 m/s: US06 reaches 35.9 */
+        if (variant == 1) { /* two models, the rear's motor shared by its wheels, rear primary,
+                               any split, the R13-H rule */
+            c.alloc.front = (alloc_axle){other, false};
+            c.alloc.rear = (alloc_axle){c.dt, true};
+            c.alloc.primary = ALLOC_REAR;
+            c.alloc.front_ratio_min = 0.0;
+            c.alloc.braking = ALLOC_BRAKING_R13H;
+        }
+        if (variant == 2) /* the wheels' grip caps them */
+            c.veh.adhesion = 0.3;
+        alloc_map_free(c.map);
+        c.map = alloc_map_create(&c.alloc, 21, 21, NULL);
+        c.cfg.map = c.map;
+        if (variant == 3)
+            c.bat.max_discharge_current_a = 60.0; /* traction held to the pack */
+        if (variant == 4)
+            c.bat.max_charge_current_a = 20.0; /* regeneration held to the pack */
+        if (variant == 5) {                    /* the pack runs empty */
+            c.cfg.soc_initial = 0.052;
+            c.cfg.aux_power_w = 20000.0;
+        }
+        if (variant == 6)
+            c.cfg.soc_initial = 0.99;
+        const cyc_trace *u = variant == 6   ? &down
+                             : variant == 7 ? cyc_builtin_find("wltc_class3b")
+                                            : cyc_builtin_find("us06");
+        double *soc = calloc(u->n, sizeof *soc);
+        sim_result traced[NS], lean[NS], together[NS];
+        for (int i = 0; i < NS; i++) {
+            sim_trace t = {.soc = soc};
+            CHECK(sim_run(&c.cfg, u, s[i], &traced[i], &t, NULL) == EV_OK);
+            CHECK(sim_run(&c.cfg, u, s[i], &lean[i], NULL, NULL) == EV_OK);
+            CHECK(memcmp(&traced[i], &lean[i], sizeof lean[i]) == 0);
+        }
+        CHECK(sim_run_strategies(&c.cfg, u, s, NS, together, NULL, NULL) == EV_OK);
+        for (int i = 0; i < NS; i++)
+            CHECK(memcmp(&traced[i], &together[i], sizeof lean[i]) == 0);
+        for (int i = 0; i < NS; i++)
+            CHECK(lean[i].motor_j > 0.0 && fabs(lean[i].residual) < 1e-12);
+        const sim_result *ed = &lean[0], *sa = &lean[1];
+        CHECK(ed->axle[0].loss_j > 0.0 && ed->axle[1].loss_j > 0.0); /* both drive */
+        CHECK(sa->single_axle_s > 0.0);
+        if (variant == 1)
+            CHECK(ed->trace_miss_s > 0.0); /* beyond the front's speed limit */
+        if (variant == 2)
+            CHECK(ed->adhesion_limited_s > 0.0);
+        if (variant == 3)
+            CHECK(ed->unmet_j > 0.0 && ed->trace_miss_s > 0.0);
+        if (variant == 4)
+            CHECK(ed->regen_limited_s > 0.0);
+        if (variant == 5)
+            CHECK(ed->soc_min_reached && ed->undelivered_j > 0.0);
+        if (variant == 6)
+            CHECK(ed->soc_max_reached);
+        free(soc);
+        car_free(&c);
+        dt_model_free(other);
+    }
+}
+
 /* A drivetrain whose loss is k T^2 at its wheel (ideal inverter, lossless gearbox), no idle. */
 static dt_model *quad_dt(double k)
 {
@@ -667,6 +748,7 @@ int main(void)
     strategies_stepped_together_give_what_each_gives_alone();
     runs_of_different_cars_stepped_together_give_what_each_gives_alone();
     one_drivetrain_books_the_same_traced_or_not();
+    two_drivetrains_book_the_same_traced_or_not();
     a_yaw_moment_costs_energy_and_keeps_the_ledger_closed();
     forward_model_reports_the_speed_error_of_an_underpowered_car();
     road_energy_matches_a_closed_form_sum_over_the_steps();
