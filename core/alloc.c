@@ -1128,21 +1128,25 @@ static ev_status one_drivetrain(const alloc_vehicle *v, const alloc_request *req
     return EV_OK;
 }
 
-/* Two drivetrains: alloc_side_rows' bounds, split and evaluation for them (side_max, the
- * braking rule's bound on r, split_capped, fill_result), the same bits, into an alloc_lean. */
-ev_status alloc_two_side(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
-                         alloc_rows *rows, double speed, double demand, double decel,
-                         double cap_front, double cap_rear, double charge_power_max_w,
-                         alloc_lean *out, bool *general, ev_err *err)
+/* Two drivetrains' envelopes at the speed of rows (lent), traction or braking. */
+static void two_env(const alloc_vehicle *v, alloc_rows *rows, bool braking, side_env *env)
+{
+    env->front_row = &rows->front;
+    env->rear_row = &rows->rear;
+    env->lent = rows->keep ? rows : NULL;
+    env->front = row_env(&v->front, env->front_row, braking);
+    env->rear = row_env(&v->rear, env->rear_row, braking);
+}
+
+/* Two drivetrains: alloc_side_rows' bounds for them (side_max, the braking rule's bound on r,
+ * split_capped's interval with the caps and without), the same bits. */
+void alloc_bounds_at(const alloc_vehicle *v, alloc_rows *rows, double speed, double demand,
+                     double decel, double cap_front, double cap_rear, alloc_bounds *out)
 {
     const bool braking = demand < 0.0;
     const caps cp = {cap_front, cap_rear};
     side_env env;
-    env.front_row = &rows->front;
-    env.rear_row = &rows->rear;
-    env.lent = rows->keep ? rows : NULL;
-    env.front = row_env(&v->front, env.front_row, braking);
-    env.rear = row_env(&v->rear, env.rear_row, braking);
+    two_env(v, rows, braking, &env);
     double lo_extra = 0.0, t_max, tau;
     if (braking) {
         const double z = ev_fmax(decel, 0.0) / EV_G_M_S2;
@@ -1154,38 +1158,61 @@ ev_status alloc_two_side(const alloc_vehicle *v, const alloc_map *map, alloc_str
         t_max = side_max(v, &env, 0.0, &cp);
         tau = ev_min(demand, t_max);
     }
-    double lo = 0.5, hi = 0.5;
-    if (tau != 0.0 && !r_interval(v, &env, tau, lo_extra, &cp, &lo, &hi))
-        return beyond_drivetrains(tau, speed, err);
-    const double want = strategy_r(v, map, s, &env, speed, tau, lo, hi);
-    const double r = ev_min(ev_max(want, lo), hi);
-    wheel_eval f, b;
-    const ev_status st = side_eval_in(v, &env, env.lent, tau, r, &f, &b, err);
+    *out = (alloc_bounds){.rows = rows,
+                          .speed = speed,
+                          .tau = tau,
+                          .env_front = env.front,
+                          .env_rear = env.rear,
+                          .lo = 0.5,
+                          .hi = 0.5,
+                          .braking = braking,
+                          .caps_set = cp.front < HUGE_VAL || cp.rear < HUGE_VAL,
+                          .capped = !braking && tau < demand * (1.0 - 1e-12)};
+    out->feasible = tau == 0.0 || r_interval(v, &env, tau, lo_extra, &cp, &out->lo, &out->hi);
+    if (tau != 0.0 && out->caps_set)
+        out->feasible0 = r_interval(v, &env, tau, lo_extra, &NO_CAPS, &out->lo0, &out->hi0);
+    /* as alloc_side_rows: the traction a cap held back */
+    out->capped_by_cap = out->capped && t_max < side_max(v, &env, 0.0, &NO_CAPS);
+}
+
+/* Two drivetrains: the strategy's split within the bounds b and its evaluation (split_capped,
+ * fill_result), the same bits, into an alloc_lean. */
+ev_status alloc_two_side(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
+                         const alloc_bounds *b, double charge_power_max_w, alloc_lean *out,
+                         bool *general, ev_err *err)
+{
+    const double tau = b->tau;
+    if (!b->feasible)
+        return beyond_drivetrains(tau, b->speed, err);
+    side_env env; /* its own rows not set: the rows are lent */
+    env.front = b->env_front;
+    env.rear = b->env_rear;
+    env.front_row = &b->rows->front;
+    env.rear_row = &b->rows->rear;
+    env.lent = b->rows->keep ? b->rows : NULL;
+    const double want = strategy_r(v, map, s, &env, b->speed, tau, b->lo, b->hi);
+    const double r = ev_min(ev_max(want, b->lo), b->hi);
+    wheel_eval f, w;
+    const ev_status st = side_eval_in(v, &env, env.lent, tau, r, &f, &w, err);
     if (st != EV_OK)
         return st;
-    const bool capped = !braking && tau < demand * (1.0 - 1e-12);
-    bool bound = false;
-    if (tau != 0.0 && r != want && (cp.front < HUGE_VAL || cp.rear < HUGE_VAL)) {
-        double lo0, hi0; /* as split_capped: moved by a cap, or by an envelope? */
-        bound = !r_interval(v, &env, tau, lo_extra, &NO_CAPS, &lo0, &hi0) ||
-                ev_min(ev_max(want, lo0), hi0) != r;
-    }
-    if (capped) /* as alloc_side_rows: the traction a cap held back */
-        bound = bound || t_max < side_max(v, &env, 0.0, &NO_CAPS);
+    /* as split_capped: moved by a cap, or by an envelope? */
+    bool bound = tau != 0.0 && r != want && b->caps_set &&
+                 (!b->feasible0 || ev_min(ev_max(want, b->lo0), b->hi0) != r);
     out->delivered_nm = tau;
     out->axle_nm[0] = tau == 0.0 ? 0.0 : r * tau;
     out->axle_nm[1] = tau == 0.0 ? 0.0 : (1.0 - r) * tau;
-    out->loss_w = f.loss_w + b.loss_w;
-    out->power_elec_w = f.power_w + b.power_w;
+    out->loss_w = f.loss_w + w.loss_w;
+    out->power_elec_w = f.power_w + w.power_w;
     out->motor_w[0] = f.motor_w;
     out->inverter_w[0] = f.inverter_w;
     out->gearbox_w[0] = f.gearbox_w;
-    out->motor_w[1] = b.motor_w;
-    out->inverter_w[1] = b.inverter_w;
-    out->gearbox_w[1] = b.gearbox_w;
-    out->capped = capped;
-    out->cap_bound = bound;
-    *general = braking && -out->power_elec_w > charge_power_max_w;
+    out->motor_w[1] = w.motor_w;
+    out->inverter_w[1] = w.inverter_w;
+    out->gearbox_w[1] = w.gearbox_w;
+    out->capped = b->capped;
+    out->cap_bound = bound || b->capped_by_cap;
+    *general = b->braking && -out->power_elec_w > charge_power_max_w;
     return EV_OK;
 }
 

@@ -266,7 +266,9 @@ typedef struct step_demand {
     /* at the speed the allocation takes: v, or the drivetrains' limit; standing still, not
      * worked out (speed NaN: sim_ctx.still is the result, or the allocation works them out) */
     alloc_rows rows;
-    alloc_rows *at; /* the rows the allocation takes: rows, or an earlier lead's (demand_at) */
+    alloc_rows *at;      /* the rows the allocation takes: rows, or an earlier lead's (demand_at) */
+    alloc_bounds bounds; /* a lean step's on two drivetrains (step_bounds), where bounds_known */
+    bool bounds_known;
 } step_demand;
 
 /* The demand of a step from v0 to v1 over dt on grade with yaw moment; its rows those of
@@ -310,6 +312,7 @@ static inline void demand_at(const sim_ctx *c, double v0, double v1, double dt, 
         d->wc.rear = ev_fmin(d->wc.rear, 0.5 * cr * r_w);
     }
     d->still = v == 0.0 && d->tau == 0.0 && yaw == 0.0;
+    d->bounds_known = false;
     const double v_rows = v > c->v_dt_max ? c->v_dt_max : v;
     d->at = &d->rows;
     if (d->still) { /* standing still: what allocates works them out if it must */
@@ -515,6 +518,18 @@ static bool lean_runs(const sim_ctx *c, size_t n, sim_trace *const *t)
     return true;
 }
 
+/* The bounds of the step of demand d on a car with two drivetrains (alloc_bounds_at), worked
+ * out by the first of its runs that asks (they are every run's of the configuration). */
+static const alloc_bounds *step_bounds(const sim_ctx *c, step_demand *d, double speed, double t)
+{
+    if (!d->bounds_known) {
+        alloc_bounds_at(&c->av, d->at, speed, t, ev_fmax(-d->a, 0.0), d->wc.front, d->wc.rear,
+                        &d->bounds);
+        d->bounds_known = true;
+    }
+    return &d->bounds;
+}
+
 /* step_alloc on a lean run: *ls, or where ls->general, the general path's sides *sd. */
 static ev_status lean_alloc(sim_ctx *c, step_demand *d, lean_side *ls, sides *sd, double *p_dis,
                             ev_err *err)
@@ -537,8 +552,8 @@ static ev_status lean_alloc(sim_ctx *c, step_demand *d, lean_side *ls, sides *sd
         const alloc_vehicle *av = &c->av;
         const ev_status st =
             av->front.dt && av->rear.dt
-                ? alloc_two_side(av, c->cfg->map, c->strategy, rows, speed, t, ev_fmax(-d->a, 0.0),
-                                 d->wc.front, d->wc.rear, charge_max, &ls->a, &general, err)
+                ? alloc_two_side(av, c->cfg->map, c->strategy, step_bounds(c, d, speed, t),
+                                 charge_max, &ls->a, &general, err)
                 : alloc_one_side(av, av->front.dt ? &rows->front : &rows->rear,
                                  rows->keep ? rows : NULL, speed, t,
                                  av->front.dt ? d->wc.front : d->wc.rear, charge_max, &ls->a,
