@@ -43,6 +43,7 @@ typedef struct sim_ctx {
      * and kept (still_ok: it may be; still_known: it is in still). */
     bool still_ok, still_known;
     sides still;
+    alloc_lean still_lean; /* still's side for a lean step (lean_of), where still_known */
 } sim_ctx;
 
 /* What one step did, for traces and the forward model. */
@@ -190,6 +191,20 @@ static inline void axle_account(sim_ctx *c, const alloc_result *r, double mult, 
     }
 }
 
+/* What a lean step reads of an alloc_result. */
+static alloc_lean lean_of(const alloc_result *r)
+{
+    return (alloc_lean){.delivered_nm = r->delivered_nm,
+                        .axle_nm = {r->front_nm, r->rear_nm},
+                        .loss_w = r->loss_w,
+                        .power_elec_w = r->power_elec_w,
+                        .motor_w = {r->front_motor_w, r->rear_motor_w},
+                        .inverter_w = {r->front_inverter_w, r->rear_inverter_w},
+                        .gearbox_w = {r->front_gearbox_w, r->rear_gearbox_w},
+                        .capped = r->capped,
+                        .cap_bound = r->cap_bound};
+}
+
 /* still: standing still (step_demand.still). */
 static ev_status allocate_sides(sim_ctx *c, bool still, double v, double tau_total, double yaw,
                                 double decel, const wheel_caps *wc, alloc_rows *rows, double p_dis,
@@ -225,6 +240,7 @@ static ev_status allocate_sides(sim_ctx *c, bool still, double v, double tau_tot
     }
     if (still && c->still_ok) {
         c->still = *sd;
+        c->still_lean = lean_of(&sd->r[0]); /* no yaw moment standing still: sides alike */
         c->still_known = true;
     }
     return EV_OK;
@@ -535,11 +551,18 @@ static ev_status lean_alloc(sim_ctx *c, step_demand *d, lean_side *ls, sides *sd
                             ev_err *err)
 {
     ls->general = true;
-    if (d->still)
-        return step_alloc(c, d, sd, p_dis, err);
     const double v = d->v, tau = d->tau;
+    if (d->still && !c->still_known)
+        return step_alloc(c, d, sd, p_dis, err);
     double p_chg;
     step_limits(c, tau, p_dis, &p_chg);
+    if (d->still) { /* its kept result (allocate_sides), neither traction nor braking */
+        ls->a = c->still_lean;
+        ls->side_nm = 0.5 * tau;
+        ls->capped = ls->a.capped;
+        ls->general = false;
+        return EV_OK;
+    }
     /* allocate_sides' and allocate's request: one side, held to the drivetrains' speed */
     const bool too_fast = v > c->v_dt_max;
     const double side = 0.5 * tau, t = too_fast ? 0.0 : side; /* allocate_sides' */
