@@ -537,40 +537,45 @@ int api_simulate_group(const api_spec *const *s, const api_models *const *m, siz
     sim_config cfg[API_SIM_GROUP_MAX];
     const sim_config *cfgs[SIM_STRATEGIES_MAX];
     alloc_strategy k[SIM_STRATEGIES_MAX];
+    size_t in[API_SIM_GROUP_MAX]; /* the specs stepped together: s[in[0]], ... s[in[ready - 1]] */
     size_t runs = 0, ready = 0;
-    bool ok = n >= 2 && n <= API_SIM_GROUP_MAX;
-    for (size_t i = 0; ok && i < n; i++) {
+    for (size_t i = 0; i < n; i++)
+        out[i] = NULL;
+    for (size_t i = 0; i < n && i < API_SIM_GROUP_MAX; i++) {
         api_error e = {0};
-        ok = !s[i]->options.traces && s[i]->options.model != 1 &&
-             runs + s[i]->strategies.n <= SIM_STRATEGIES_MAX &&
-             (m[i]->map || !api_spec_needs_map(s[i])) &&
-             setup(s[i], &m[i]->alloc, m[i]->map, &st[i], &e) == 0;
-        if (!ok)
-            break;
-        ready++;
-        cfg[i] = run_config(s[i], &st[i]);
-        ok = same_cycle(&st[i].cycle, &st[0].cycle) &&
-             check_steps(s[i], sim_step_count(&cfg[i], &st[i].cycle) + 1, &e) == 0;
-        for (size_t j = 0; ok && j < s[i]->strategies.n; j++, runs++) {
-            cfgs[runs] = &cfg[i];
-            k[runs] = s[i]->strategies.v[j];
-        }
-    }
-    sim_result r[SIM_STRATEGIES_MAX];
-    ok = ok && sim_run_group(cfgs, k, runs, &st[0].cycle, r, NULL) == EV_OK;
-    for (size_t i = 0, run = 0; i < ready; i++) {
-        if (!ok) {
-            setup_free(&st[i]);
+        if (s[i]->options.traces || s[i]->options.model == 1 ||
+            runs + s[i]->strategies.n > SIM_STRATEGIES_MAX ||
+            (!m[i]->map && api_spec_needs_map(s[i])) ||
+            setup(s[i], &m[i]->alloc, m[i]->map, &st[ready], &e) != 0)
+            continue;
+        cfg[ready] = run_config(s[i], &st[ready]);
+        if (!same_cycle(&st[ready].cycle, &st[0].cycle) ||
+            check_steps(s[i], sim_step_count(&cfg[ready], &st[ready].cycle) + 1, &e) != 0) {
+            setup_free(&st[ready]);
             continue;
         }
+        for (size_t j = 0; j < s[i]->strategies.n; j++, runs++) {
+            cfgs[runs] = &cfg[ready];
+            k[runs] = s[i]->strategies.v[j];
+        }
+        in[ready++] = i;
+    }
+    sim_result r[SIM_STRATEGIES_MAX];
+    const bool ok = ready >= 2 && sim_run_group(cfgs, k, runs, &st[0].cycle, r, NULL) == EV_OK;
+    for (size_t g = 0, run = 0; g < ready; g++) {
+        if (!ok) {
+            setup_free(&st[g]);
+            continue;
+        }
+        const size_t i = in[g];
         out[i] = cJSON_CreateObject();
         cJSON *results = cJSON_AddObjectToObject(out[i], "results");
         sim_result res[ALLOC_STRATEGY_COUNT];
         edges_kept kept[2] = {{0}}; /* each axle's histogram edges, printed once */
         for (size_t j = 0; j < s[i]->strategies.n; j++, run++)
-            put_result(results, s[i], &st[i], s[i]->strategies.v[j], &r[run], kept, res);
+            put_result(results, s[i], &st[g], s[i]->strategies.v[j], &r[run], kept, res);
         edges_kept_free(kept);
-        answer_finish(out[i], s[i], &st[i], res, m[i]->key);
+        answer_finish(out[i], s[i], &st[g], res, m[i]->key);
     }
     return ok ? 0 : -1;
 }
@@ -578,25 +583,33 @@ int api_simulate_group(const api_spec *const *s, const api_models *const *m, siz
 void api_simulate_some(const api_spec *const *s, const api_models *const *m, size_t n, cJSON **out,
                        api_error *err)
 {
-    const api_spec *gs[API_SIM_GROUP_MAX] = {0};
-    const api_models *gm[API_SIM_GROUP_MAX] = {0};
-    cJSON *go[API_SIM_GROUP_MAX] = {0};
-    size_t at[API_SIM_GROUP_MAX] = {0}, k = 0;
-    for (size_t i = 0; i < n; i++) {
+    for (size_t i = 0; i < n; i++)
         out[i] = NULL;
-        if (s[i] && k < API_SIM_GROUP_MAX) {
-            gs[k] = s[i];
-            gm[k] = m[i];
-            at[k++] = i;
+    for (size_t i = 0; i < n;) {
+        /* the next group: the specs from i on while their strategies fit in one sim_run_group */
+        const api_spec *gs[API_SIM_GROUP_MAX];
+        const api_models *gm[API_SIM_GROUP_MAX];
+        cJSON *go[API_SIM_GROUP_MAX];
+        size_t at[API_SIM_GROUP_MAX], k = 0, runs = 0, j = i;
+        for (; j < n && k < API_SIM_GROUP_MAX; j++) {
+            if (!s[j])
+                continue;
+            if (runs + s[j]->strategies.n > SIM_STRATEGIES_MAX)
+                break;
+            runs += s[j]->strategies.n;
+            gs[k] = s[j];
+            gm[k] = m[j];
+            at[k++] = j;
         }
-    }
-    if (k >= 2 && api_simulate_group(gs, gm, k, go) == 0) {
+        i = j > i ? j : i + 1;
+        if (k < 2 || api_simulate_group(gs, gm, k, go) != 0)
+            continue;
         const bool intact = api_json_intact(); /* else each is built again alone */
-        for (size_t j = 0; j < k; j++) {
+        for (size_t g = 0; g < k; g++) {
             if (intact)
-                out[at[j]] = go[j];
+                out[at[g]] = go[g];
             else
-                cJSON_Delete(go[j]);
+                cJSON_Delete(go[g]); /* accepts NULL: a spec not stepped with the others */
         }
     }
     for (size_t i = 0; i < n; i++)

@@ -362,17 +362,21 @@ void srv_jobs_delete(srv_server *s, const char *param, const char *body, size_t 
     srv_reply_json(out, 200, o);
 }
 
-/* Up to API_SIM_GROUP_MAX consecutive specs of a job from sp on (n of them): each one's
+/* The specs of a job taken at once (between them a job's progress is stored and a DELETE seen),
+ * stepped together where they can be. */
+#define JOB_SPECS_AT_ONCE 2
+
+/* Up to JOB_SPECS_AT_ONCE consecutive specs of a job from sp on (n of them): each one's
  * simulate result, or its error object, into r[]; stepped together where they can be
  * (api_simulate_some). */
 static void run_specs(srv_server *s, const cJSON *sp, size_t n, cJSON **r)
 {
-    api_spec decoded[API_SIM_GROUP_MAX];
-    api_models m[API_SIM_GROUP_MAX];
-    const api_spec *ds[API_SIM_GROUP_MAX] = {0};
-    const api_models *ms[API_SIM_GROUP_MAX] = {0};
-    api_error e[API_SIM_GROUP_MAX];
-    bool parsed[API_SIM_GROUP_MAX];
+    api_spec decoded[JOB_SPECS_AT_ONCE];
+    api_models m[JOB_SPECS_AT_ONCE];
+    const api_spec *ds[JOB_SPECS_AT_ONCE] = {0};
+    const api_models *ms[JOB_SPECS_AT_ONCE] = {0};
+    api_error e[JOB_SPECS_AT_ONCE];
+    bool parsed[JOB_SPECS_AT_ONCE];
     for (size_t i = 0; i < n; i++, sp = sp->next) {
         e[i] = (api_error){0};
         bool hit = false;
@@ -592,9 +596,9 @@ static void *runner(void *arg)
             }
             size_t n = 0;
             const cJSON *first = sp;
-            for (; sp && n < API_SIM_GROUP_MAX; sp = sp->next)
+            for (; sp && n < JOB_SPECS_AT_ONCE; sp = sp->next)
                 n++;
-            cJSON *r[API_SIM_GROUP_MAX] = {0};
+            cJSON *r[JOB_SPECS_AT_ONCE] = {0};
             run_specs(s, first, n, r);
             for (size_t i = 0; i < n; i++) {
                 add_result(&results, r[i], done);

@@ -656,6 +656,46 @@ def test_results_conform_to_schemas():
 
 
 # the README's worked example prints what the README shows
+# groups hold at most 16 strategy runs in all (SIM_STRATEGIES_MAX): specs of four strategies go
+# four at a time; a spec that cannot be stepped with the others (traces) runs alone while the rest
+# of its group still runs together; every line is what the spec gives alone
+def test_batch_groups_by_their_strategy_runs():
+    d = tempfile.mkdtemp()
+    specs = []
+    for i in range(7):
+        sp = {"preset": "quad-suv", "cycle": "us06", "strategies": ["ED", "SA", "CA", "ICA"],
+              "vehicle": {"mass_kg": 2100 + 41 * i}}
+        if i == 2:
+            sp["options"] = {"traces": True}
+        specs.append(sp)
+    jl = os.path.join(d, "in.jsonl")
+    with open(jl, "w") as f:
+        for sp in specs:
+            f.write(json.dumps(sp) + "\n")
+
+    def lines(path):
+        o = os.path.join(d, "out.jsonl")
+        subprocess.run([EVT, "batch", path, "--jobs", "1", "--out", o], capture_output=True, text=True, timeout=300)
+        out = [json.loads(l) for l in open(o) if l.strip()]
+        for l in out:
+            l.pop("index"), l.pop("source")
+        return out
+
+    alone = []
+    for i, sp in enumerate(specs):
+        one = os.path.join(d, "one%d.jsonl" % i)
+        with open(one, "w") as f:
+            f.write(json.dumps(sp) + "\n")
+        alone += lines(one)
+    got = lines(jl)
+    check(len(got) == 7 and all("results" in l for l in got), "seven answers")
+    check([sorted(l["results"]) for l in got] == [sorted(["ED", "SA", "CA", "ICA"])] * 7, "four strategies each")
+    same = [i for i in range(7) if got[i] == alone[i]]
+    check(same == list(range(7)), "every line is the spec's alone (equal: %s)" % same)
+    wh = [l["results"]["ED"]["battery_energy_wh"] for l in got]
+    check(all(a < b for a, b in zip(wh, wh[1:])), "a heavier car uses more: %s" % wh)
+
+
 def test_readme_example():
     with open(os.path.join(ROOT, "README.md")) as f:
         readme = f.read()
