@@ -8,24 +8,35 @@
 
 #include <math.h>
 
+/* The slope of cell k of a table (n >= 2), 0 for a table of one point. */
+static double cell_slope(const double *x, const double *y, size_t n, size_t k)
+{
+    return n >= 2 ? (y[k + 1] - y[k]) / (x[k + 1] - x[k]) : 0.0;
+}
+
 /* Linear interpolation in a table with strictly increasing x, clamped at the ends; the cell
- * searched from *cell first and left there. */
-static double table_interp_from(const double *x, const double *y, size_t n, double at, size_t *cell)
+ * searched from *cell first and left there, *slope that cell's (cell_slope), worked out again
+ * only where the cell changes. */
+static double table_interp_from(const double *x, const double *y, size_t n, double at, size_t *cell,
+                                double *slope)
 {
     if (at <= x[0])
         return y[0];
     if (at >= x[n - 1])
         return y[n - 1];
     const size_t k = ev_table_cell_from(x, n, at, *cell);
-    *cell = k;
-    /* the cell's slope from the table alone: its division need not wait for at */
-    return y[k] + (at - x[k]) * ((y[k + 1] - y[k]) / (x[k + 1] - x[k]));
+    if (k != *cell) {
+        *cell = k;
+        *slope = cell_slope(x, y, n, k);
+    }
+    return y[k] + (at - x[k]) * *slope;
 }
 
 static double table_interp(const double *x, const double *y, size_t n, double at)
 {
     size_t k = 0;
-    return table_interp_from(x, y, n, at, &k);
+    double slope = cell_slope(x, y, n, 0);
+    return table_interp_from(x, y, n, at, &k, &slope);
 }
 
 static ev_status check_table(const double *x, const double *y, size_t n, const char *name,
@@ -85,11 +96,12 @@ double bat_r0_ohm(const bat_params *p, double soc)
 /* The state's OCV and R0 at its SOC, the tables searched from the cells of its last SOC. */
 static void state_tables(const bat_params *p, bat_state *s)
 {
-    s->ocv_v =
-        p->cells_series * table_interp_from(p->ocv_soc, p->ocv_v, p->n_ocv, s->soc, &s->ocv_cell);
-    s->r0_ohm = p->cells_series *
-                table_interp_from(p->r0_soc, p->r0_ohm, p->n_r0, s->soc, &s->r0_cell) /
-                p->cells_parallel;
+    s->ocv_v = p->cells_series * table_interp_from(p->ocv_soc, p->ocv_v, p->n_ocv, s->soc,
+                                                   &s->ocv_cell, &s->ocv_slope);
+    s->r0_ohm =
+        p->cells_series *
+        table_interp_from(p->r0_soc, p->r0_ohm, p->n_r0, s->soc, &s->r0_cell, &s->r0_slope) /
+        p->cells_parallel;
 }
 
 double bat_capacity_c(const bat_params *p)
@@ -161,14 +173,22 @@ void bat_power_limits(const bat_params *p, const bat_state *s, double *discharge
 
 bat_state bat_state_at(const bat_params *p, double soc, double v_rc_v)
 {
-    bat_state s = {.soc = soc, .v_rc_v = v_rc_v};
+    bat_state s = {.soc = soc,
+                   .v_rc_v = v_rc_v,
+                   .ocv_slope = cell_slope(p->ocv_soc, p->ocv_v, p->n_ocv, 0),
+                   .r0_slope = cell_slope(p->r0_soc, p->r0_ohm, p->n_r0, 0),
+                   .dt_s = NAN};
     state_tables(p, &s);
     return s;
 }
 
 void bat_state_step(const bat_params *p, bat_state *s, double current_a, double dt_s)
 {
-    s->soc -= current_a * (dt_s / bat_capacity_c(p));
+    if (dt_s != s->dt_s) { /* a step of another length than the last */
+        s->dt_s = dt_s;
+        s->soc_per_a = dt_s / bat_capacity_c(p);
+    }
+    s->soc -= current_a * s->soc_per_a;
     if (p->rc_resistance_ohm > 0.0) {
         const double r = p->cells_series * p->rc_resistance_ohm / p->cells_parallel;
         const double c = p->cells_parallel * p->rc_capacitance_f / p->cells_series;

@@ -38,7 +38,9 @@ typedef struct bat_state {
     double soc;
     double v_rc_v;
     double ocv_v, r0_ohm;
-    size_t ocv_cell, r0_cell; /* the tables' cells of that SOC, where the next search starts */
+    size_t ocv_cell, r0_cell;   /* the tables' cells of that SOC, where the next search starts */
+    double ocv_slope, r0_slope; /* those cells' slopes, worked out when the SOC enters them */
+    double dt_s, soc_per_a;     /* the last step's length and the SOC one ampere takes in it */
 } bat_state;
 
 /* Result of drawing a terminal power. */
