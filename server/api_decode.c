@@ -206,7 +206,7 @@ static int decode_field(const api_fdesc *f, const cJSON *obj, char *dst, const c
     }
     if (rc)
         return rc;
-    if (norm && !api_put(norm_obj, f->name, norm)) {
+    if (norm && !api_put_cs(norm_obj, f->name, norm)) {
         return api_fail(err, API_E_OUT_OF_MEMORY, path, "out of memory");
     }
     return 0;
@@ -280,7 +280,7 @@ static const api_variant *pick_variant(const cJSON *obj, const api_odesc *d, cha
         return NULL;
     }
     memcpy(dst + d->tag_off, &idx, sizeof idx);
-    api_put(norm, d->tag, cJSON_CreateString(d->variants[idx].tag));
+    api_put_cs(norm, d->tag, cJSON_CreateString(d->variants[idx].tag));
     return &d->variants[idx];
 }
 

@@ -176,6 +176,44 @@ bool api_put(cJSON *obj, const char *key, cJSON *item)
     return false;
 }
 
+bool api_put_cs(cJSON *obj, const char *key, cJSON *item)
+{
+    if (obj && item && cJSON_AddItemToObjectCS(obj, key, item))
+        return true;
+    cJSON_Delete(item);
+    return false;
+}
+
+static cJSON *put_cs(cJSON *obj, const char *key, cJSON *item)
+{
+    return api_put_cs(obj, key, item) ? item : NULL;
+}
+
+cJSON *api_add_number(cJSON *obj, const char *key, double x)
+{
+    return put_cs(obj, key, cJSON_CreateNumber(x));
+}
+
+cJSON *api_add_object(cJSON *obj, const char *key)
+{
+    return put_cs(obj, key, cJSON_CreateObject());
+}
+
+cJSON *api_add_array(cJSON *obj, const char *key)
+{
+    return put_cs(obj, key, cJSON_CreateArray());
+}
+
+cJSON *api_add_bool(cJSON *obj, const char *key, bool b)
+{
+    return put_cs(obj, key, cJSON_CreateBool(b));
+}
+
+cJSON *api_add_string(cJSON *obj, const char *key, const char *str)
+{
+    return put_cs(obj, key, cJSON_CreateString(str));
+}
+
 bool api_push(cJSON *arr, cJSON *item)
 {
     if (arr && item && cJSON_AddItemToArray(arr, item))

@@ -114,6 +114,15 @@ bool api_json_intact(void);
 bool api_put(cJSON *obj, const char *key, cJSON *item);
 bool api_push(cJSON *arr, cJSON *item);
 bool api_replace(cJSON *obj, const char *key, cJSON *item);
+/* api_put with a key that outlives obj (a literal, a static table's name), kept as it is, not
+ * copied (cJSON_AddItemToObjectCS: an answer's hundreds of keys are no allocations); and the
+ * number, object, array, bool and string items so put, the item returned (NULL on failure). */
+bool api_put_cs(cJSON *obj, const char *key, cJSON *item);
+cJSON *api_add_number(cJSON *obj, const char *key, double x);
+cJSON *api_add_object(cJSON *obj, const char *key);
+cJSON *api_add_array(cJSON *obj, const char *key);
+cJSON *api_add_bool(cJSON *obj, const char *key, bool b);
+cJSON *api_add_string(cJSON *obj, const char *key, const char *str);
 
 /* The answer `built` checked once: an answer built while an allocation failed is deleted and
  * err says out_of_memory; NULL keeps the builder's error (out_of_memory if it set none).

@@ -209,10 +209,10 @@ void api_dt_key(const api_spec *s, int axle, char key_out[65])
     cJSON *k = cJSON_CreateObject();
     /* the normalised drivetrain by reference (printed in place, not copied); what else
      * api_dt_create reads of the spec */
-    api_put(k, "drivetrain", d ? cJSON_CreateObjectReference(d->child) : cJSON_CreateNull());
-    cJSON_AddNumberToObject(k, "wheel_radius_m", s->vehicle.wheel_radius_m);
-    cJSON_AddNumberToObject(k, "battery_voltage_v", api_battery_nominal_voltage_v(&s->battery));
-    cJSON_AddStringToObject(k, "model_version", EVTORQUE_MODEL_VERSION);
+    api_put_cs(k, "drivetrain", d ? cJSON_CreateObjectReference(d->child) : cJSON_CreateNull());
+    api_add_number(k, "wheel_radius_m", s->vehicle.wheel_radius_m);
+    api_add_number(k, "battery_voltage_v", api_battery_nominal_voltage_v(&s->battery));
+    api_add_string(k, "model_version", EVTORQUE_MODEL_VERSION);
     key_of(k, key_out);
     cJSON_Delete(k);
 }
@@ -224,13 +224,13 @@ void api_map_key(const api_spec *s, char key_out[65])
     /* the normalised axles by reference (printed in place, not copied) */
     const cJSON *front = cJSON_GetObjectItemCaseSensitive(n, "front"),
                 *rear = cJSON_GetObjectItemCaseSensitive(n, "rear");
-    api_put(k, "front", front ? cJSON_CreateObjectReference(front->child) : cJSON_CreateNull());
-    api_put(k, "rear", rear ? cJSON_CreateObjectReference(rear->child) : cJSON_CreateNull());
-    cJSON_AddNumberToObject(k, "wheel_radius_m", s->vehicle.wheel_radius_m);
-    cJSON_AddNumberToObject(k, "wheelbase_m", s->vehicle.wheelbase_m);
-    cJSON_AddNumberToObject(k, "cg_to_front_m", s->vehicle.cg_to_front_m);
-    cJSON_AddNumberToObject(k, "cg_height_m", s->vehicle.cg_height_m);
-    cJSON_AddNumberToObject(k, "battery_voltage_v", api_battery_nominal_voltage_v(&s->battery));
+    api_put_cs(k, "front", front ? cJSON_CreateObjectReference(front->child) : cJSON_CreateNull());
+    api_put_cs(k, "rear", rear ? cJSON_CreateObjectReference(rear->child) : cJSON_CreateNull());
+    api_add_number(k, "wheel_radius_m", s->vehicle.wheel_radius_m);
+    api_add_number(k, "wheelbase_m", s->vehicle.wheelbase_m);
+    api_add_number(k, "cg_to_front_m", s->vehicle.cg_to_front_m);
+    api_add_number(k, "cg_height_m", s->vehicle.cg_height_m);
+    api_add_number(k, "battery_voltage_v", api_battery_nominal_voltage_v(&s->battery));
     /* Every scalar the map builder reads from its alloc_vehicle, taken from one built the way
      * api_alloc_init builds it (not from spec fields picked by hand); the drivetrain models
      * are covered by the normalised front and rear and the voltage above. */
@@ -239,19 +239,19 @@ void api_map_key(const api_spec *s, char key_out[65])
     _Static_assert(sizeof(alloc_vehicle) ==
                        2 * sizeof(alloc_axle) + 8 + 2 * sizeof(double) + 8 + 5 * sizeof(double),
                    "alloc_vehicle changed: put the new field into the map key (api_map_key)");
-    cJSON_AddNumberToObject(k, "primary_axle", s->options.primary_axle); /* auto: from the dts */
-    cJSON_AddNumberToObject(k, "front_ratio_min", av.front_ratio_min);
-    cJSON_AddNumberToObject(k, "front_ratio_max", av.front_ratio_max);
-    cJSON_AddNumberToObject(k, "braking", av.braking);
-    cJSON_AddNumberToObject(k, "regen_full_m_s", av.regen_full_m_s);
-    cJSON_AddNumberToObject(k, "regen_min_m_s", av.regen_min_m_s);
+    api_add_number(k, "primary_axle", s->options.primary_axle); /* auto: from the dts */
+    api_add_number(k, "front_ratio_min", av.front_ratio_min);
+    api_add_number(k, "front_ratio_max", av.front_ratio_max);
+    api_add_number(k, "braking", av.braking);
+    api_add_number(k, "regen_full_m_s", av.regen_full_m_s);
+    api_add_number(k, "regen_min_m_s", av.regen_min_m_s);
     /* the maps are built with each drivetrain's own DC link (0); the simulation sets it per step */
-    cJSON_AddNumberToObject(k, "dc_voltage_v", av.dc_voltage_v);
-    cJSON_AddNumberToObject(k, "stability_b_over_l", av.stability_b_over_l);
-    cJSON_AddNumberToObject(k, "stability_h_over_l", av.stability_h_over_l);
-    cJSON_AddNumberToObject(k, "n_speed", API_MAP_N_SPEED);
-    cJSON_AddNumberToObject(k, "n_torque", API_MAP_N_TORQUE);
-    cJSON_AddStringToObject(k, "model_version", EVTORQUE_MODEL_VERSION);
+    api_add_number(k, "dc_voltage_v", av.dc_voltage_v);
+    api_add_number(k, "stability_b_over_l", av.stability_b_over_l);
+    api_add_number(k, "stability_h_over_l", av.stability_h_over_l);
+    api_add_number(k, "n_speed", API_MAP_N_SPEED);
+    api_add_number(k, "n_torque", API_MAP_N_TORQUE);
+    api_add_string(k, "model_version", EVTORQUE_MODEL_VERSION);
     key_of(k, key_out);
     cJSON_Delete(k);
 }
@@ -292,11 +292,11 @@ static cJSON *map_half(const alloc_vehicle *v, const alloc_map *m, bool braking)
     cJSON *o = cJSON_CreateObject();
     const double *ax = braking ? m->braking_nm : m->traction_nm;
     const double *r = braking ? m->r_braking : m->r_traction;
-    api_put(o, "speed_kmh", numbers(m->speed_m_s, m->n_speed, 3.6));
-    api_put(o, "side_torque_nm", numbers(ax, m->n_torque, 1.0));
-    cJSON *rr = cJSON_AddArrayToObject(o, "r"), *loss = cJSON_AddObjectToObject(o, "side_loss_w");
-    cJSON *ed = cJSON_AddArrayToObject(loss, "ED"), *sa = cJSON_AddArrayToObject(loss, "SA"),
-          *ica = cJSON_AddArrayToObject(loss, "ICA");
+    api_put_cs(o, "speed_kmh", numbers(m->speed_m_s, m->n_speed, 3.6));
+    api_put_cs(o, "side_torque_nm", numbers(ax, m->n_torque, 1.0));
+    cJSON *rr = api_add_array(o, "r"), *loss = api_add_object(o, "side_loss_w");
+    cJSON *ed = api_add_array(loss, "ED"), *sa = api_add_array(loss, "SA"),
+          *ica = api_add_array(loss, "ICA");
     for (size_t i = 0; i < m->n_speed; i++) {
         cJSON *row_r = cJSON_CreateArray(), *row_ed = cJSON_CreateArray(),
               *row_sa = cJSON_CreateArray(), *row_ica = cJSON_CreateArray();
@@ -319,10 +319,10 @@ static cJSON *map_half(const alloc_vehicle *v, const alloc_map *m, bool braking)
 static cJSON *tau_sw_json(const alloc_map *m, bool braking)
 {
     cJSON *o = cJSON_CreateObject();
-    api_put(o, "speed_kmh", numbers(m->speed_m_s, m->n_speed, 3.6));
-    api_put(o, "side_torque_nm",
-            numbers(braking ? m->tau_sw_braking_nm : m->tau_sw_traction_nm, m->n_speed, 1.0));
-    cJSON *reg = cJSON_AddArrayToObject(o, "regime");
+    api_put_cs(o, "speed_kmh", numbers(m->speed_m_s, m->n_speed, 3.6));
+    api_put_cs(o, "side_torque_nm",
+               numbers(braking ? m->tau_sw_braking_nm : m->tau_sw_traction_nm, m->n_speed, 1.0));
+    cJSON *reg = api_add_array(o, "regime");
     const int *rg = braking ? m->regime_braking : m->regime_traction;
     for (size_t i = 0; i < m->n_speed; i++)
         api_push(reg, cJSON_CreateString(regime_name(rg[i])));
@@ -353,21 +353,20 @@ cJSON *api_map_json(const api_spec *s, const api_alloc *models, const alloc_map 
     cJSON *out = cJSON_CreateObject();
     char key[65];
     api_map_key(s, key);
-    cJSON_AddStringToObject(out, "key", key);
+    api_add_string(out, "key", key);
     const bool single = !a.dt[0] || !a.dt[1];
-    cJSON_AddBoolToObject(out, "single_axle", single);
-    cJSON_AddStringToObject(out, "primary_axle", api_axle_name(a.vehicle.primary));
+    api_add_bool(out, "single_axle", single);
+    api_add_string(out, "primary_axle", api_axle_name(a.vehicle.primary));
     if (single)
-        cJSON_AddStringToObject(out, "note",
-                                "one driven axle: r is fixed, every strategy is the same");
-    api_put(out, "tau_sw", tau_sw_json(m, false));
+        api_add_string(out, "note", "one driven axle: r is fixed, every strategy is the same");
+    api_put_cs(out, "tau_sw", tau_sw_json(m, false));
     cJSON *tr = map_half(&a.vehicle, m, false), *br = map_half(&a.vehicle, m, true);
-    api_put(br, "tau_sw", tau_sw_json(m, true));
-    api_put(tr, "single_axle_line_nm", numbers(m->single_traction_nm, m->n_speed, 1.0));
-    api_put(br, "single_axle_line_nm", numbers(m->single_braking_nm, m->n_speed, 1.0));
-    api_put(out, "traction", tr);
-    api_put(out, "braking", br);
-    api_put(out, "spec", api_spec_resolved(s, a.vehicle.primary));
+    api_put_cs(br, "tau_sw", tau_sw_json(m, true));
+    api_put_cs(tr, "single_axle_line_nm", numbers(m->single_traction_nm, m->n_speed, 1.0));
+    api_put_cs(br, "single_axle_line_nm", numbers(m->single_braking_nm, m->n_speed, 1.0));
+    api_put_cs(out, "traction", tr);
+    api_put_cs(out, "braking", br);
+    api_put_cs(out, "spec", api_spec_resolved(s, a.vehicle.primary));
     return out;
 }
 

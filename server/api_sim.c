@@ -172,9 +172,10 @@ static cJSON *histogram(const sim_axle *ax, edges_kept *kept)
                              api_json_numbers(sp, SIM_HIST_N + 1, 0),
                              api_json_numbers(tq, SIM_HIST_N + 1, 0)};
     }
-    api_put(h, "speed_kmh_edges", cJSON_Duplicate(kept->speed, false));
-    api_put(h, "wheel_torque_nm_edges", cJSON_Duplicate(kept->torque, false));
-    api_put(h, "time_s", api_json_numbers(&ax->hist_s[0][0], SIM_HIST_N * SIM_HIST_N, SIM_HIST_N));
+    api_put_cs(h, "speed_kmh_edges", cJSON_Duplicate(kept->speed, false));
+    api_put_cs(h, "wheel_torque_nm_edges", cJSON_Duplicate(kept->torque, false));
+    api_put_cs(h, "time_s",
+               api_json_numbers(&ax->hist_s[0][0], SIM_HIST_N * SIM_HIST_N, SIM_HIST_N));
     return h;
 }
 
@@ -186,13 +187,13 @@ static cJSON *drivetrains_json(const sim_result *r, const api_alloc *a, edges_ke
         if (!a->dt[k])
             continue;
         const sim_axle *ax = &r->axle[k];
-        cJSON *d = cJSON_AddObjectToObject(o, names[k]);
-        cJSON_AddNumberToObject(d, "energy_out_wh", WH(ax->energy_out_j));
-        cJSON_AddNumberToObject(d, "energy_regen_wh", WH(ax->energy_in_j));
-        cJSON_AddNumberToObject(d, "loss_wh", WH(ax->loss_j));
-        cJSON_AddNumberToObject(d, "idle_s", ax->idle_s);
-        cJSON_AddNumberToObject(d, "active_s", ax->active_s);
-        api_put(d, "histogram", histogram(ax, &kept[k]));
+        cJSON *d = api_add_object(o, names[k]);
+        api_add_number(d, "energy_out_wh", WH(ax->energy_out_j));
+        api_add_number(d, "energy_regen_wh", WH(ax->energy_in_j));
+        api_add_number(d, "loss_wh", WH(ax->loss_j));
+        api_add_number(d, "idle_s", ax->idle_s);
+        api_add_number(d, "active_s", ax->active_s);
+        api_put_cs(d, "histogram", histogram(ax, &kept[k]));
     }
     return o;
 }
@@ -250,7 +251,7 @@ static cJSON *traces_json(sim_trace *t, size_t n)
         double *v = *trace_column(t, c);
         for (size_t k = 0; k < n; k++)
             v[k] *= TRACE_COLS[c].scale;
-        api_put(o, TRACE_COLS[c].name, api_json_numbers(v, n, 0));
+        api_put_cs(o, TRACE_COLS[c].name, api_json_numbers(v, n, 0));
     }
     return o;
 }
@@ -260,47 +261,47 @@ static cJSON *result_json(const api_spec *s, const sim_setup *st, const sim_resu
 {
     cJSON *o = cJSON_CreateObject();
     const double km = r->distance_m / 1000.0;
-    cJSON_AddNumberToObject(o, "battery_energy_wh", WH(r->terminal_j));
-    cJSON_AddNumberToObject(o, "consumption_wh_per_km", km > 0.0 ? WH(r->terminal_j) / km : 0.0);
-    cJSON_AddNumberToObject(o, "regen_energy_wh", WH(r->regen_j));
-    cJSON_AddNumberToObject(o, "distance_km", km);
-    cJSON *l = cJSON_AddObjectToObject(o, "losses_wh");
-    cJSON_AddNumberToObject(l, "motor", WH(r->motor_j));
-    cJSON_AddNumberToObject(l, "inverter", WH(r->inverter_j));
-    cJSON_AddNumberToObject(l, "gearbox", WH(r->gearbox_j));
-    cJSON_AddNumberToObject(l, "battery", WH(r->battery_j));
-    cJSON_AddNumberToObject(l, "friction_brake", WH(r->friction_j));
-    cJSON_AddNumberToObject(l, "rolling", WH(r->rolling_j));
-    cJSON_AddNumberToObject(l, "aero", WH(r->aero_j));
-    cJSON *e = cJSON_AddObjectToObject(o, "energy_wh");
-    cJSON_AddNumberToObject(e, "kinetic_change", WH(r->kinetic_j));
-    cJSON_AddNumberToObject(e, "potential_change", WH(r->potential_j));
-    cJSON_AddNumberToObject(e, "aux", WH(r->aux_j));
-    cJSON_AddNumberToObject(e, "unmet_demand", WH(r->unmet_j));
-    cJSON_AddNumberToObject(e, "not_delivered", WH(r->undelivered_j));
-    cJSON_AddNumberToObject(e, "driveline_drag_moved", WH(r->driveline_drag_j));
-    cJSON_AddNumberToObject(e, "internal", WH(r->internal_j));
-    cJSON_AddNumberToObject(o, "wall_energy_wh", WH(r->internal_j) / s->battery.charge_efficiency);
-    cJSON_AddNumberToObject(o, "energy_balance_residual", r->residual);
-    cJSON_AddNumberToObject(o, "trace_miss_s", r->trace_miss_s);
-    cJSON_AddNumberToObject(o, "not_delivered_s", r->undelivered_s);
-    cJSON_AddNumberToObject(o, "beyond_grip_s", r->beyond_grip_s);
+    api_add_number(o, "battery_energy_wh", WH(r->terminal_j));
+    api_add_number(o, "consumption_wh_per_km", km > 0.0 ? WH(r->terminal_j) / km : 0.0);
+    api_add_number(o, "regen_energy_wh", WH(r->regen_j));
+    api_add_number(o, "distance_km", km);
+    cJSON *l = api_add_object(o, "losses_wh");
+    api_add_number(l, "motor", WH(r->motor_j));
+    api_add_number(l, "inverter", WH(r->inverter_j));
+    api_add_number(l, "gearbox", WH(r->gearbox_j));
+    api_add_number(l, "battery", WH(r->battery_j));
+    api_add_number(l, "friction_brake", WH(r->friction_j));
+    api_add_number(l, "rolling", WH(r->rolling_j));
+    api_add_number(l, "aero", WH(r->aero_j));
+    cJSON *e = api_add_object(o, "energy_wh");
+    api_add_number(e, "kinetic_change", WH(r->kinetic_j));
+    api_add_number(e, "potential_change", WH(r->potential_j));
+    api_add_number(e, "aux", WH(r->aux_j));
+    api_add_number(e, "unmet_demand", WH(r->unmet_j));
+    api_add_number(e, "not_delivered", WH(r->undelivered_j));
+    api_add_number(e, "driveline_drag_moved", WH(r->driveline_drag_j));
+    api_add_number(e, "internal", WH(r->internal_j));
+    api_add_number(o, "wall_energy_wh", WH(r->internal_j) / s->battery.charge_efficiency);
+    api_add_number(o, "energy_balance_residual", r->residual);
+    api_add_number(o, "trace_miss_s", r->trace_miss_s);
+    api_add_number(o, "not_delivered_s", r->undelivered_s);
+    api_add_number(o, "beyond_grip_s", r->beyond_grip_s);
     const double usable = bat_usable_energy_j(&st->bat);
-    api_put(o, "range_km",
-            r->internal_j > 0.0 ? cJSON_CreateNumber(km * usable / r->internal_j)
-                                : cJSON_CreateNull());
-    cJSON_AddNumberToObject(o, "soc_end", r->soc_end);
-    cJSON_AddBoolToObject(o, "soc_min_reached", r->soc_min_reached);
-    cJSON_AddBoolToObject(o, "soc_max_reached", r->soc_max_reached);
-    cJSON_AddNumberToObject(o, "regen_limited_s", r->regen_limited_s);
-    cJSON_AddNumberToObject(o, "single_axle_s", r->single_axle_s);
-    cJSON_AddNumberToObject(o, "adhesion_limited_s", r->adhesion_limited_s);
-    cJSON_AddNumberToObject(o, "adhesion_limited_steps", (double)r->adhesion_limited_steps);
+    api_put_cs(o, "range_km",
+               r->internal_j > 0.0 ? cJSON_CreateNumber(km * usable / r->internal_j)
+                                   : cJSON_CreateNull());
+    api_add_number(o, "soc_end", r->soc_end);
+    api_add_bool(o, "soc_min_reached", r->soc_min_reached);
+    api_add_bool(o, "soc_max_reached", r->soc_max_reached);
+    api_add_number(o, "regen_limited_s", r->regen_limited_s);
+    api_add_number(o, "single_axle_s", r->single_axle_s);
+    api_add_number(o, "adhesion_limited_s", r->adhesion_limited_s);
+    api_add_number(o, "adhesion_limited_steps", (double)r->adhesion_limited_steps);
     if (s->options.model == 1) {
-        cJSON_AddNumberToObject(o, "speed_error_rms_kmh", 3.6 * r->speed_error_rms_m_s);
-        cJSON_AddNumberToObject(o, "speed_error_max_kmh", 3.6 * r->speed_error_max_m_s);
+        api_add_number(o, "speed_error_rms_kmh", 3.6 * r->speed_error_rms_m_s);
+        api_add_number(o, "speed_error_max_kmh", 3.6 * r->speed_error_max_m_s);
     }
-    api_put(o, "drivetrains", drivetrains_json(r, st->va, kept));
+    api_put_cs(o, "drivetrains", drivetrains_json(r, st->va, kept));
     return o;
 }
 
@@ -377,7 +378,7 @@ static cJSON *put_result(cJSON *results, const api_spec *s, const sim_setup *st,
 {
     cJSON *o = result_json(s, st, r, kept);
     res[k] = *r;
-    return api_put(results, alloc_strategy_name(k), o) ? o : NULL;
+    return api_put_cs(results, alloc_strategy_name(k), o) ? o : NULL;
 }
 
 /* Every strategy of the spec, its result under results and in res[strategy]. With traces, the
@@ -421,7 +422,7 @@ static int run_all(const api_spec *s, const sim_setup *st, cJSON *results,
         for (size_t i = 0; i < m; i++) {
             cJSON *o = put_result(results, s, st, s->strategies.v[i0 + i], &r[i], kept, res);
             if (buf)
-                api_put(o, "traces", traces_json(&t[i], thin_traces(&t[i], n, interval)));
+                api_put_cs(o, "traces", traces_json(&t[i], thin_traces(&t[i], n, interval)));
         }
         free(buf);
     }
@@ -470,12 +471,12 @@ cJSON *api_savings_json(const api_spec *s, const sim_result res[ALLOC_STRATEGY_C
     }
     const double ed = res[ALLOC_ED].terminal_j, sa = res[ALLOC_SA].terminal_j;
     for (size_t i = 0; i < s->strategies.n; i++) {
-        cJSON *v = cJSON_AddObjectToObject(o, alloc_strategy_name(s->strategies.v[i]));
+        cJSON *v = api_add_object(o, alloc_strategy_name(s->strategies.v[i]));
         const double e = res[s->strategies.v[i]].terminal_j;
         if (has_ed && ed != 0.0)
-            cJSON_AddNumberToObject(v, "vs_ED", 100.0 * (ed - e) / ed);
+            api_add_number(v, "vs_ED", 100.0 * (ed - e) / ed);
         if (has_sa && sa != 0.0)
-            cJSON_AddNumberToObject(v, "vs_SA", 100.0 * (sa - e) / sa);
+            api_add_number(v, "vs_SA", 100.0 * (sa - e) / sa);
     }
     return o;
 }
@@ -485,19 +486,19 @@ cJSON *api_savings_json(const api_spec *s, const sim_result res[ALLOC_STRATEGY_C
 static void answer_finish(cJSON *out, const api_spec *s, sim_setup *st,
                           const sim_result res[ALLOC_STRATEGY_COUNT], const char *key)
 {
-    api_put(out, "savings_pct", api_savings_json(s, res));
-    api_put(out, "cycle", api_cycle_json(&st->cycle, false));
+    api_put_cs(out, "savings_pct", api_savings_json(s, res));
+    api_put_cs(out, "cycle", api_cycle_json(&st->cycle, false));
     char own_key[65];
     if (!key)
         api_map_key(s, own_key);
-    cJSON *maps = cJSON_AddObjectToObject(out, "maps");
-    cJSON_AddStringToObject(maps, "key", key ? key : own_key);
-    cJSON_AddBoolToObject(out, "single_axle", !st->va->dt[0] || !st->va->dt[1]);
-    cJSON_AddStringToObject(out, "primary_axle", api_axle_name(st->vehicle.primary));
-    cJSON_AddStringToObject(out, "model", s->options.model == 1 ? "forward" : "quasi-static");
-    cJSON_AddStringToObject(out, "model_version", EVTORQUE_MODEL_VERSION);
-    cJSON_AddStringToObject(out, "version", EVTORQUE_VERSION);
-    api_put(out, "spec", api_spec_resolved(s, st->vehicle.primary));
+    cJSON *maps = api_add_object(out, "maps");
+    api_add_string(maps, "key", key ? key : own_key);
+    api_add_bool(out, "single_axle", !st->va->dt[0] || !st->va->dt[1]);
+    api_add_string(out, "primary_axle", api_axle_name(st->vehicle.primary));
+    api_add_string(out, "model", s->options.model == 1 ? "forward" : "quasi-static");
+    api_add_string(out, "model_version", EVTORQUE_MODEL_VERSION);
+    api_add_string(out, "version", EVTORQUE_VERSION);
+    api_put_cs(out, "spec", api_spec_resolved(s, st->vehicle.primary));
     setup_free(st);
 }
 
@@ -510,7 +511,7 @@ static cJSON *simulate(const api_spec *s, const api_alloc *models, const alloc_m
         return api_fail(err, API_E_INTERNAL, "", "the strategies need the map"), NULL;
     if (setup(s, models, map, &st, err))
         return NULL;
-    cJSON *out = cJSON_CreateObject(), *results = cJSON_AddObjectToObject(out, "results");
+    cJSON *out = cJSON_CreateObject(), *results = api_add_object(out, "results");
     sim_result res[ALLOC_STRATEGY_COUNT];
     if (run_all(s, &st, results, res, err)) {
         cJSON_Delete(out);
@@ -569,7 +570,7 @@ int api_simulate_group(const api_spec *const *s, const api_models *const *m, siz
         }
         const size_t i = in[g];
         out[i] = cJSON_CreateObject();
-        cJSON *results = cJSON_AddObjectToObject(out[i], "results");
+        cJSON *results = api_add_object(out[i], "results");
         sim_result res[ALLOC_STRATEGY_COUNT];
         edges_kept kept[2] = {{0}}; /* each axle's histogram edges, printed once */
         for (size_t j = 0; j < s[i]->strategies.n; j++, run++)
