@@ -1077,15 +1077,16 @@ ev_status alloc_one_side(const alloc_vehicle *v, const dt_row *row, alloc_rows *
     if (st != EV_OK)
         return st;
     *general = braking && -(w.power_w + 0.0) > charge_power_max_w;
-    const int k = front ? 0 : 1;
-    *out = (alloc_lean){.delivered_nm = tau,
-                        .loss_w = w.loss_w + 0.0, /* the other axle's +0.0, as fill_result adds */
-                        .power_elec_w = w.power_w + 0.0,
-                        .capped = !braking && tau < demand * (1.0 - 1e-12)};
+    const int k = front ? 0 : 1, o = 1 - k; /* the axle's and the other's */
+    out->delivered_nm = tau;
+    out->loss_w = w.loss_w + 0.0; /* the other axle's +0.0, as fill_result adds */
+    out->power_elec_w = w.power_w + 0.0;
     out->axle_nm[k] = t;
     out->motor_w[k] = w.motor_w;
     out->inverter_w[k] = w.inverter_w;
     out->gearbox_w[k] = w.gearbox_w;
+    out->axle_nm[o] = out->motor_w[o] = out->inverter_w[o] = out->gearbox_w[o] = 0.0;
+    out->capped = !braking && tau < demand * (1.0 - 1e-12);
     out->cap_bound = out->capped && t_max < ev_min(e, HUGE_VAL);
     return EV_OK;
 }
