@@ -31,6 +31,69 @@ double ev_golden_min(ev_scalar_fn f, const void *ctx, double a, double b, double
     return 0.5 * (a + b);
 }
 
+bool ev_min_near(ev_scalar_fn f, const void *ctx, double x0, double h, double reach, double lo,
+                 double hi, double tol, double *x_out, double *f_out)
+{
+    if (!(h > 0.0) || !(hi - lo >= 2.0 * h) || !(reach >= h))
+        return false;
+    x0 = ev_fmin(ev_fmax(x0, lo + h), hi - h); /* three points within [lo, hi] */
+    double x[3] = {x0 - h, x0, x0 + h}, fx[3];
+    for (int k = 0; k < 3; k++)
+        fx[k] = f(ctx, x[k]);
+    for (int evals = 3; evals < 12; evals++) {
+        int best = 0; /* the best point, and the parabola through the three */
+        for (int k = 1; k < 3; k++)
+            if (fx[k] < fx[best])
+                best = k;
+        const double d01 = (fx[1] - fx[0]) / (x[1] - x[0]), d12 = (fx[2] - fx[1]) / (x[2] - x[1]);
+        const double curv = (d12 - d01) / (x[2] - x[0]); /* half the second derivative */
+        if (!(curv > 0.0)) { /* f's rounding, where the three are close about the best */
+            if (best != 1 || !(x[2] - x[0] <= 20.0 * tol))
+                return false;
+            *x_out = x[1];
+            *f_out = fx[1];
+            return true;
+        }
+        /* the vertex of fx[0] + d01 (t - x0) + curv (t - x0) (t - x1) */
+        const double u = 0.5 * (x[0] + x[1]) - 0.5 * d01 / curv;
+        const int edge = u <= lo && x[0] == lo ? 0 : u >= hi && x[2] == hi ? 2 : -1;
+        if (edge >= 0 && best == edge) { /* convex, falling towards the edge: its minimum */
+            *x_out = x[edge];
+            *f_out = fx[edge];
+            return true;
+        }
+        if (!(u >= lo && u <= hi && fabs(u - x[best]) <= reach))
+            return false;
+        if (fabs(u - x[best]) <= tol) {
+            *x_out = x[best];
+            *f_out = fx[best];
+            return true;
+        }
+        const double fu = f(ctx, u);
+        /* u in place of the worst of the three, kept in increasing order */
+        int worst = 0;
+        for (int k = 1; k < 3; k++)
+            if (fx[k] > fx[worst])
+                worst = k;
+        if (fu >= fx[worst])
+            return false; /* no better than any: not a parabola's minimum here */
+        x[worst] = u;
+        fx[worst] = fu;
+        for (int a = 0; a < 2; a++) /* three elements: sorted by x */
+            for (int b = 0; b < 2 - a; b++)
+                if (x[b] > x[b + 1]) {
+                    const double tx = x[b], tf = fx[b];
+                    x[b] = x[b + 1];
+                    fx[b] = fx[b + 1];
+                    x[b + 1] = tx;
+                    fx[b + 1] = tf;
+                }
+        if (x[1] - x[0] <= 0.0 || x[2] - x[1] <= 0.0)
+            return false; /* two points the same: the vertex repeats one */
+    }
+    return false;
+}
+
 double ev_brent_min(ev_scalar_fn f, const void *ctx, double a, double b, double tol, double *f_out)
 {
     const double c = 1.0 - GOLDEN; /* (3 - sqrt 5) / 2 */

@@ -8,6 +8,7 @@
 #define EV_NUM_H
 
 #include <math.h>
+#include <stdbool.h>
 #include <stddef.h>
 
 typedef double (*ev_scalar_fn)(const void *ctx, double x);
@@ -77,6 +78,20 @@ double ev_golden_min(ev_scalar_fn f, const void *ctx, double a, double b, double
  * known to within about tol + 1.5e-8 |x| (at most 100 evaluations). Returns the best x
  * evaluated; its value goes to *f_out when f_out is not NULL. */
 double ev_brent_min(ev_scalar_fn f, const void *ctx, double a, double b, double tol, double *f_out);
+
+/* Minimum of f near x0 by successive parabolic interpolation (for a smooth f whose minimum a
+ * neighbouring problem's solution x0 is close to): f at x0 - h, x0 and x0 + h, then each
+ * parabola's vertex through the best three points so far, until a vertex is within tol of the
+ * best point (the three points moved within [lo, hi] first; where the best is lo or hi and the
+ * parabola falls towards it, that edge is the minimum; where f's rounding bends the parabola
+ * with the best in the middle of three within 20 tol, that best). Every parabola must be
+ * convex, every
+ * vertex within [lo, hi] and within reach (>= h) of the best point and better than the worst
+ * of the three, at most 12 evaluations in all: false
+ * where any of that fails (a kink, a poor start; the caller then takes a bracketing method),
+ * else true with the best x evaluated in *x_out and its value in *f_out. */
+bool ev_min_near(ev_scalar_fn f, const void *ctx, double x0, double h, double reach, double lo,
+                 double hi, double tol, double *x_out, double *f_out);
 
 /* Root of f on [a, b] where f(a) and f(b) differ in sign, by bisection to a bracket of tol
  * (at most 200 steps); returns its midpoint. */

@@ -77,13 +77,23 @@ static void im_solve(const mot_model *m, double w, double torque_nm, double *hin
      * is the slip frequency at standstill) is supplied electrically. */
     c.t_em = torque_nm + im_torque_shift(m, w); /* p_mech / w */
     const double lo = log(0.01 * ph->i_d_rated_a), hi = log(ph->i_d_rated_a);
-    /* Brent: parabolic steps on the smooth loss, golden ones at the limits' kinks; from a
-     * nearby point's flux (hint: log i_d, 1), first within +-0.1 of it, the whole range when
-     * the minimum lies on that bracket's edge */
+    /* From a nearby point's flux (hint: log i_d, 1; the one before it, 1), successive
+     * parabolas first (ev_min_near: the smooth loss near its minimum); where they cannot tell,
+     * Brent (parabolic steps on the smooth loss, golden ones at the limits' kinks) within
+     * +-0.1 of the hint, the whole range when the minimum lies on that bracket's edge */
     double x = lo;
     if (fabs(c.t_em) > 0.0) {
         bool done = false;
         if (hint && hint[1] == 1.0) {
+            /* the last two nodes' fluxes (hint[2], hint[3]: the one before, where known) say
+             * where this one's is, to about their step: successive parabolas from there (most
+             * nodes: five evaluations, against fifteen of a bracketing search) */
+            const double step = hint[3] == 1.0 ? hint[0] - hint[2] : 0.0;
+            const double h = ev_fmax(2e-3, fabs(step));
+            double fx;
+            done = ev_min_near(im_objective, &c, hint[0] + step, h, 4.0 * h, lo, hi, 1e-6, &x, &fx);
+        }
+        if (!done && hint && hint[1] == 1.0) {
             const double a = ev_fmax(lo, hint[0] - 0.1), b = ev_fmin(hi, hint[0] + 0.1);
             x = ev_brent_min(im_objective, &c, a, b, 1e-6, NULL);
             done = (x - a > 1e-6 || a == lo) && (b - x > 1e-6 || b == hi);
@@ -91,6 +101,8 @@ static void im_solve(const mot_model *m, double w, double torque_nm, double *hin
         if (!done)
             x = ev_brent_min(im_objective, &c, lo, hi, 1e-6, NULL);
         if (hint) {
+            hint[2] = hint[0];
+            hint[3] = hint[1];
             hint[0] = x;
             hint[1] = 1.0;
         }

@@ -47,6 +47,21 @@ static double cubic_counted(const void *ctx, double x)
 }
 
 /* x - 2 below 1.5 and infeasible (+inf) above: the answer is the edge of the feasible set */
+/* |x - 1| + 1: a kink at its minimum, no parabola's */
+static double kink_counted(const void *ctx, double x)
+{
+    int *calls = (int *)ctx;
+    ++*calls;
+    return fabs(x - 1.0) + 1.0;
+}
+
+/* -(x - 2)^2: a maximum, no minimum */
+static double hill(const void *ctx, double x)
+{
+    (void)ctx;
+    return -(x - 2.0) * (x - 2.0);
+}
+
 static double cliff(const void *ctx, double x)
 {
     (void)ctx;
@@ -71,6 +86,30 @@ int main(void)
     calls = 0; /* the minimum at the edge of the interval */
     CHECK_NEAR_ABS(ev_brent_min(parabola_counted, &calls, 3.0, 5.0, 1e-10, &fm), 3.0, 1e-7);
     CHECK(calls <= 100);
+    /* successive parabolas from near the minimum: a parabola's vertex at once (three points
+     * and the vertex, which the next parabola repeats), a smooth well's x - ln x - 1 (minimum 1,
+     * f'' 1) to within the tolerance in a few more; a minimum on the interval's edge is that edge;
+     * a kink, a maximum or a start too far are refused (the caller then brackets) */
+    double xm = 0.0;
+    calls = 0;
+    CHECK(ev_min_near(parabola_counted, &calls, 2.3, 0.05, 0.4, 0.0, 5.0, 1e-9, &xm, &fm));
+    CHECK_NEAR_ABS(xm, 2.0, 1e-12);
+    CHECK_NEAR_ABS(fm, 1.0, 1e-15);
+    CHECK(calls == 4);
+    calls = 0;
+    CHECK(ev_min_near(log_well, &calls, 1.02, 0.01, 0.04, 0.1, 4.0, 1e-7, &xm, &fm));
+    CHECK_NEAR_ABS(xm, 1.0, 1e-6); /* as precise as f's rounding near its minimum lets it be */
+    CHECK(fm < 1e-14 && calls <= 9);
+    calls = 0;
+    CHECK(ev_min_near(parabola_counted, &calls, 3.01, 0.01, 0.04, 3.0, 5.0, 1e-9, &xm, &fm));
+    CHECK(xm == 3.0 && fm == 2.0 && calls == 3);
+    calls = 0;
+    CHECK(!ev_min_near(kink_counted, &calls, 1.003, 0.002, 0.008, 0.0, 2.0, 1e-9, &xm, &fm));
+    CHECK(calls <= 12);
+    CHECK(!ev_min_near(hill, NULL, 2.1, 0.05, 0.2, 0.0, 5.0, 1e-9, &xm, &fm));
+    calls = 0;
+    CHECK(!ev_min_near(parabola_counted, &calls, 4.0, 0.01, 0.04, 0.0, 5.0, 1e-9, &xm, &fm));
+    CHECK(calls == 3);
     const double two = 2.0;
     CHECK_NEAR_REL(ev_bisect(cubic, &two, 0.0, 3.0, 1e-14), cbrt(2.0), 1e-13);
     CHECK_NEAR_REL(ev_bisect(cubic, &two, 3.0, 0.0, 1e-14), cbrt(2.0), 1e-13); /* either order */
