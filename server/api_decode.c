@@ -5,6 +5,7 @@
 #include "api_decode.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -180,12 +181,12 @@ static int apply_default(const api_fdesc *f, const cJSON *item, char *m, const c
     return rc;
 }
 
-static int decode_field(const api_fdesc *f, const cJSON *obj, char *dst, const char *path,
+/* Field f of an object from its item (NULL: absent). */
+static int decode_field(const api_fdesc *f, const cJSON *item, char *dst, const char *path,
                         cJSON *norm_obj, api_error *err)
 {
     char fpath[256];
     api_path_join(fpath, sizeof fpath, path, f->name);
-    const cJSON *item = obj ? cJSON_GetObjectItemCaseSensitive(obj, f->name) : NULL;
     char *m = dst + f->off;
     cJSON *norm = NULL;
     int rc;
@@ -212,14 +213,6 @@ static int decode_field(const api_fdesc *f, const cJSON *obj, char *dst, const c
     return 0;
 }
 
-static const api_fdesc *find_field(const api_fdesc *fields, size_t n, const char *key)
-{
-    for (size_t i = 0; i < n; i++)
-        if (strcmp(fields[i].name, key) == 0)
-            return &fields[i];
-    return NULL;
-}
-
 static int unknown_key(const api_fdesc *fields, size_t n, const char *tag, const char *path,
                        const char *key, api_error *err)
 {
@@ -234,22 +227,49 @@ static int unknown_key(const api_fdesc *fields, size_t n, const char *tag, const
                     key, path[0] ? path : "the spec", list);
 }
 
-/* Every key known, none twice. */
-static int check_keys(const cJSON *obj, const api_fdesc *fields, size_t n, const char *tag,
-                      const char *path, api_error *err)
+/* The keys of obj matched to fields[0..n) (n <= API_FIELDS_MAX) in one pass: item[i] field i's
+ * key, NULL where absent. Every key known (the tag's too), none twice: the error is the first
+ * key, in order, that is unknown or appears again later. */
+static int match_keys(const cJSON *obj, const api_fdesc *fields, size_t n, const char *tag,
+                      const char *path, const cJSON **item, api_error *err)
 {
-    for (const cJSON *c = obj->child; c; c = c->next) {
-        if (!(tag && strcmp(c->string, tag) == 0) && !find_field(fields, n, c->string))
-            return unknown_key(fields, n, tag, path, c->string, err);
-        for (const cJSON *d = c->next; d; d = d->next)
-            if (strcmp(c->string, d->string) == 0) {
-                char kpath[256];
-                return api_fail(
-                    err, API_E_DUPLICATE_KEY, api_path_join(kpath, sizeof kpath, path, c->string),
-                    "key \"%s\" appears twice in %s", c->string, path[0] ? path : "the spec");
+    const cJSON *tag_item = NULL;
+    size_t first[API_FIELDS_MAX + 1] = {0}; /* each field's (and the tag's, [n]) first key */
+    size_t pos = 0, bad_pos = SIZE_MAX;
+    const cJSON *bad = NULL;
+    bool bad_unknown = false;
+    for (size_t i = 0; i < n; i++)
+        item[i] = NULL;
+    for (const cJSON *c = obj ? obj->child : NULL; c; c = c->next, pos++) {
+        size_t k = tag && strcmp(c->string, tag) == 0 ? n : n + 1;
+        for (size_t i = 0; k > n && i < n; i++)
+            if (strcmp(fields[i].name, c->string) == 0)
+                k = i;
+        if (k > n) { /* unknown */
+            if (pos < bad_pos) {
+                bad_pos = pos;
+                bad = c;
+                bad_unknown = true;
             }
+            continue;
+        }
+        const cJSON **slot = k == n ? &tag_item : &item[k];
+        if (!*slot) {
+            *slot = c;
+            first[k] = pos;
+        } else if (first[k] < bad_pos) { /* again: its first key is the one named */
+            bad_pos = first[k];
+            bad = *slot;
+            bad_unknown = false;
+        }
     }
-    return 0;
+    if (!bad)
+        return 0;
+    if (bad_unknown)
+        return unknown_key(fields, n, tag, path, bad->string, err);
+    char kpath[256];
+    return api_fail(err, API_E_DUPLICATE_KEY, api_path_join(kpath, sizeof kpath, path, bad->string),
+                    "key \"%s\" appears twice in %s", bad->string, path[0] ? path : "the spec");
 }
 
 /* The variant named by the tag key, or the default; writes the index at tag_off. */
@@ -306,9 +326,12 @@ int api_decode_object(const cJSON *obj, const api_odesc *d, void *dst, const cha
         fields = var->fields;
         n = var->n_fields;
     }
-    int rc = obj ? check_keys(obj, fields, n, d->tag, path, err) : 0;
+    const cJSON *item[API_FIELDS_MAX];
+    int rc = n <= API_FIELDS_MAX ? match_keys(obj, fields, n, d->tag, path, item, err)
+                                 : api_fail(err, API_E_INTERNAL, path, "%s: %zu fields, at most %d",
+                                            d->name, n, API_FIELDS_MAX);
     for (size_t i = 0; rc == 0 && i < n; i++)
-        rc = decode_field(&fields[i], obj, dst, path, norm, err);
+        rc = decode_field(&fields[i], item[i], dst, path, norm, err);
     if (rc == 0 && d->check)
         rc = d->check(dst, path, norm, err);
     if (rc) {

@@ -59,9 +59,13 @@ typedef struct api_variant {
 /* Cross-field checks and derived defaults after the fields are decoded; may edit norm. */
 typedef int (*api_check_fn)(void *dst, const char *path, cJSON *norm, api_error *err);
 
+/* The most fields an object (or a variant) may have: its keys are matched to them in one pass
+ * (api_decode_object). */
+#define API_FIELDS_MAX 64
+
 typedef struct api_odesc {
     const char *name;        /* for messages and schema titles */
-    const api_fdesc *fields; /* plain object; or NULL with variants */
+    const api_fdesc *fields; /* plain object; or NULL with variants; at most API_FIELDS_MAX */
     size_t n_fields;
     const char *tag; /* variant objects: the tag key ("model") */
     size_t tag_off;  /* int member receiving the variant index */

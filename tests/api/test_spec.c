@@ -37,6 +37,10 @@ static const bad_case bad[] = {
     {Q "\"vehicle\": {\"mass_kg\": null}}", "/vehicle/mass_kg", 422},
     {Q "\"vehicle\": {\"wheel_radius_m\": 50}}", "/vehicle/wheel_radius_m", 422},
     {Q "\"vehicle\": {\"mass_kgs\": 5}}", "/vehicle/mass_kgs", 422},
+    /* a key given twice is refused before any unknown one; an unknown key after known ones */
+    {Q "\"vehicle\": {\"mass_kg\": 1500, \"zz\": 1, \"mass_kg\": 1600}}", "/vehicle/mass_kg", 422},
+    {Q "\"vehicle\": {\"zz\": 1, \"mass_kg\": 1500, \"mass_kg\": 1600}}", "/vehicle/mass_kg", 422},
+    {Q "\"vehicle\": {\"payload_kg\": 5, \"mass_kg\": 1500, \"zz\": 1}}", "/vehicle/zz", 422},
     {Q "\"vehical\": {}}", "/vehical", 422},
     {Q "\"vehicle\": {\"cg_to_front_m\": 3.0}}", "/vehicle/cg_to_front_m", 422},
     {Q "\"vehicle\": {\"adhesion\": 0}}", "/vehicle/adhesion", 422},
