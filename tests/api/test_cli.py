@@ -468,6 +468,17 @@ def test_batch():
           "--out naming a file of the input directory is refused")
 
 
+def batch_lines(path, jobs, d):
+    """The answers of `evtorque batch PATH --jobs JOBS`, written in folder d, without the lines'
+    index and source."""
+    o = os.path.join(d, "out.jsonl")
+    subprocess.run([EVT, "batch", path, "--jobs", jobs, "--out", o], capture_output=True, text=True, timeout=300)
+    out = [json.loads(l) for l in open(o) if l.strip()]
+    for l in out:
+        l.pop("index"), l.pop("source")
+    return out
+
+
 # a batch steps consecutive specs of one cycle together (api_simulate_group); every line is what
 # the spec gives alone, whatever its neighbours: other masses, two strategies, a bad spec, traces,
 # the forward model, another cycle, a spec's own cycle with the same samples, --jobs 1 and 2
@@ -499,12 +510,7 @@ def test_batch_lines_equal_each_spec_alone():
             f.write(json.dumps(sp) + "\n")
 
     def lines(path, jobs):
-        o = os.path.join(d, "out.jsonl")
-        subprocess.run([EVT, "batch", path, "--jobs", jobs, "--out", o], capture_output=True, text=True, timeout=300)
-        out = [json.loads(l) for l in open(o) if l.strip()]
-        for l in out:
-            l.pop("index"), l.pop("source")
-        return out
+        return batch_lines(path, jobs, d)
 
     alone = []
     for i, sp in enumerate(specs):
@@ -674,12 +680,7 @@ def test_batch_groups_by_their_strategy_runs():
             f.write(json.dumps(sp) + "\n")
 
     def lines(path):
-        o = os.path.join(d, "out.jsonl")
-        subprocess.run([EVT, "batch", path, "--jobs", "1", "--out", o], capture_output=True, text=True, timeout=300)
-        out = [json.loads(l) for l in open(o) if l.strip()]
-        for l in out:
-            l.pop("index"), l.pop("source")
-        return out
+        return batch_lines(path, "1", d)
 
     alone = []
     for i, sp in enumerate(specs):

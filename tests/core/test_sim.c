@@ -487,6 +487,70 @@ static void runs_of_different_cars_stepped_together_give_what_each_gives_alone(v
     car_free(&m);
 }
 
+/* The lean-path tests' strategies, their downhill cycle and their battery variants. */
+static const alloc_strategy lean_s[] = {ALLOC_ED, ALLOC_SA, ALLOC_CA, ALLOC_ICA, ALLOC_OPT};
+enum { LEAN_NS = sizeof lean_s / sizeof lean_s[0], LEAN_VARIANTS = 8 };
+
+/* 20 m/s down an 8 % grade for 600 s: the pack fills. */
+static const cyc_trace *downhill(void)
+{
+    static double tt[601], vv[601], gg[601];
+    static const cyc_trace down = {"downhill", "", 601, tt, vv, gg};
+    for (int k = 0; k <= 600; k++) {
+        tt[k] = k;
+        vv[k] = k == 0 ? 0.0 : 20.0;
+        gg[k] = -atan(0.08);
+    }
+    return &down;
+}
+
+/* Variants 3 to 6 of the pack: the discharge limit binds, the charge limit binds, the pack
+ * runs empty, the pack starts full (on the downhill cycle). */
+static void pack_variant(car *c, int variant)
+{
+    if (variant == 3)
+        c->bat.max_discharge_current_a = 60.0; /* traction held to the pack */
+    if (variant == 4)
+        c->bat.max_charge_current_a = 20.0; /* regeneration held to the pack */
+    if (variant == 5) {                     /* the pack runs empty */
+        c->cfg.soc_initial = 0.052;
+        c->cfg.aux_power_w = 20000.0;
+    }
+    if (variant == 6)
+        c->cfg.soc_initial = 0.99;
+}
+
+/* Every lean_s strategy of c on u traced (the general path), untraced (the lean one) and all
+ * stepped together untraced: the same bits; the untraced results in lean[]. */
+static void traced_untraced_together(const car *c, const cyc_trace *u, sim_result lean[LEAN_NS])
+{
+    double *soc = calloc(u->n, sizeof *soc);
+    sim_result traced[LEAN_NS], together[LEAN_NS];
+    for (int i = 0; i < LEAN_NS; i++) {
+        sim_trace t = {.soc = soc};
+        CHECK(sim_run(&c->cfg, u, lean_s[i], &traced[i], &t, NULL) == EV_OK);
+        CHECK(sim_run(&c->cfg, u, lean_s[i], &lean[i], NULL, NULL) == EV_OK);
+        CHECK(memcmp(&traced[i], &lean[i], sizeof lean[i]) == 0);
+    }
+    CHECK(sim_run_strategies(&c->cfg, u, lean_s, LEAN_NS, together, NULL, NULL) == EV_OK);
+    for (int i = 0; i < LEAN_NS; i++)
+        CHECK(memcmp(&traced[i], &together[i], sizeof lean[i]) == 0);
+    free(soc);
+}
+
+/* The flags the pack variants (pack_variant) must raise in r. */
+static void pack_variant_flags(const sim_result *r, int variant)
+{
+    if (variant == 3)
+        CHECK(r->unmet_j > 0.0 && r->trace_miss_s > 0.0);
+    if (variant == 4)
+        CHECK(r->regen_limited_s > 0.0);
+    if (variant == 5)
+        CHECK(r->soc_min_reached && r->undelivered_j > 0.0);
+    if (variant == 6)
+        CHECK(r->soc_max_reached);
+}
+
 /* A car with one drivetrain, no yaw moment and untraced, takes its own short step (sim.c
  * lean_alloc, lean_book); traced, the general one: both give the same bits, for every
  * strategy alone and stepped together (the motor halves kept in the step's rows), front- or
@@ -494,16 +558,7 @@ static void runs_of_different_cars_stepped_together_give_what_each_gives_alone(v
  * limit binds, where the pack runs empty or full, and on a cycle faster than the drivetrain. */
 static void one_drivetrain_books_the_same_traced_or_not(void)
 {
-    static double tt[601], vv[601], gg[601];
-    for (int k = 0; k <= 600; k++) { /* 20 m/s down an 8 % grade: the pack fills */
-        tt[k] = k;
-        vv[k] = k == 0 ? 0.0 : 20.0;
-        gg[k] = -atan(0.08);
-    }
-    const cyc_trace down = {"downhill", "", 601, tt, vv, gg};
-    const alloc_strategy s[] = {ALLOC_ED, ALLOC_SA, ALLOC_CA, ALLOC_ICA, ALLOC_OPT};
-    enum { NS = sizeof s / sizeof s[0], VARIANTS = 8 };
-    for (int variant = 0; variant < VARIANTS; variant++) {
+    for (int variant = 0; variant < LEAN_VARIANTS; variant++) {
         car c;
         car_init(&c, 200, 80000);
         dt_model *slow = poly_dt_to(200, 80000, 8000); /* 28.7 m/s: US06 reaches 35.9 */
@@ -515,40 +570,15 @@ static void one_drivetrain_books_the_same_traced_or_not(void)
         alloc_map_free(c.map);
         c.map = alloc_map_create(&c.alloc, 21, 21, NULL);
         c.cfg.map = c.map;
-        if (variant == 3)
-            c.bat.max_discharge_current_a = 60.0; /* traction held to the pack */
-        if (variant == 4)
-            c.bat.max_charge_current_a = 20.0; /* regeneration held to the pack */
-        if (variant == 5) {                    /* the pack runs empty */
-            c.cfg.soc_initial = 0.052;
-            c.cfg.aux_power_w = 20000.0;
-        }
-        if (variant == 6)
-            c.cfg.soc_initial = 0.99;
-        const cyc_trace *u = variant == 6 ? &down : cyc_builtin_find("us06");
-        double *soc = calloc(u->n, sizeof *soc);
-        sim_result traced[NS], lean[NS], together[NS];
-        for (int i = 0; i < NS; i++) {
-            sim_trace t = {.soc = soc};
-            CHECK(sim_run(&c.cfg, u, s[i], &traced[i], &t, NULL) == EV_OK);
-            CHECK(sim_run(&c.cfg, u, s[i], &lean[i], NULL, NULL) == EV_OK);
-            CHECK(memcmp(&traced[i], &lean[i], sizeof lean[i]) == 0);
-        }
-        CHECK(sim_run_strategies(&c.cfg, u, s, NS, together, NULL, NULL) == EV_OK);
-        for (int i = 0; i < NS; i++)
-            CHECK(memcmp(&traced[i], &together[i], sizeof lean[i]) == 0);
+        pack_variant(&c, variant);
+        sim_result lean[LEAN_NS];
+        traced_untraced_together(&c, variant == 6 ? downhill() : cyc_builtin_find("us06"), lean);
         const sim_result *r = &lean[0];
         CHECK(r->motor_j > 0.0 && fabs(r->residual) < 1e-12); /* beyond the speed limit too */
         CHECK(r->axle[rear ? 1 : 0].loss_j > 0.0 && r->axle[rear ? 0 : 1].loss_j == 0.0);
-        if (variant == 3 || variant == 7)
+        pack_variant_flags(r, variant);
+        if (variant == 7)
             CHECK(r->unmet_j > 0.0 && r->trace_miss_s > 0.0);
-        if (variant == 4)
-            CHECK(r->regen_limited_s > 0.0);
-        if (variant == 5)
-            CHECK(r->soc_min_reached && r->undelivered_j > 0.0);
-        if (variant == 6)
-            CHECK(r->soc_max_reached);
-        free(soc);
         dt_model_free(slow);
         car_free(&c);
     }
@@ -562,16 +592,7 @@ static void one_drivetrain_books_the_same_traced_or_not(void)
  * wheels, and on a cycle faster than a drivetrain. */
 static void two_drivetrains_book_the_same_traced_or_not(void)
 {
-    static double tt[601], vv[601], gg[601];
-    for (int k = 0; k <= 600; k++) { /* 20 m/s down an 8 % grade: the pack fills */
-        tt[k] = k;
-        vv[k] = k == 0 ? 0.0 : 20.0;
-        gg[k] = -atan(0.08);
-    }
-    const cyc_trace down = {"downhill", "", 601, tt, vv, gg};
-    const alloc_strategy s[] = {ALLOC_ED, ALLOC_SA, ALLOC_CA, ALLOC_ICA, ALLOC_OPT};
-    enum { NS = sizeof s / sizeof s[0], VARIANTS = 8 };
-    for (int variant = 0; variant < VARIANTS; variant++) {
+    for (int variant = 0; variant < LEAN_VARIANTS; variant++) {
         car c;
         car_init(&c, 200, 80000);
         dt_model *other = poly_dt_to(150, 60000, 8000); /* 28.7 m/s: US06 reaches 35.9 */
@@ -588,31 +609,13 @@ static void two_drivetrains_book_the_same_traced_or_not(void)
         alloc_map_free(c.map);
         c.map = alloc_map_create(&c.alloc, 21, 21, NULL);
         c.cfg.map = c.map;
-        if (variant == 3)
-            c.bat.max_discharge_current_a = 60.0; /* traction held to the pack */
-        if (variant == 4)
-            c.bat.max_charge_current_a = 20.0; /* regeneration held to the pack */
-        if (variant == 5) {                    /* the pack runs empty */
-            c.cfg.soc_initial = 0.052;
-            c.cfg.aux_power_w = 20000.0;
-        }
-        if (variant == 6)
-            c.cfg.soc_initial = 0.99;
-        const cyc_trace *u = variant == 6   ? &down
+        pack_variant(&c, variant);
+        const cyc_trace *u = variant == 6   ? downhill()
                              : variant == 7 ? cyc_builtin_find("wltc_class3b")
                                             : cyc_builtin_find("us06");
-        double *soc = calloc(u->n, sizeof *soc);
-        sim_result traced[NS], lean[NS], together[NS];
-        for (int i = 0; i < NS; i++) {
-            sim_trace t = {.soc = soc};
-            CHECK(sim_run(&c.cfg, u, s[i], &traced[i], &t, NULL) == EV_OK);
-            CHECK(sim_run(&c.cfg, u, s[i], &lean[i], NULL, NULL) == EV_OK);
-            CHECK(memcmp(&traced[i], &lean[i], sizeof lean[i]) == 0);
-        }
-        CHECK(sim_run_strategies(&c.cfg, u, s, NS, together, NULL, NULL) == EV_OK);
-        for (int i = 0; i < NS; i++)
-            CHECK(memcmp(&traced[i], &together[i], sizeof lean[i]) == 0);
-        for (int i = 0; i < NS; i++)
+        sim_result lean[LEAN_NS];
+        traced_untraced_together(&c, u, lean);
+        for (int i = 0; i < LEAN_NS; i++)
             CHECK(lean[i].motor_j > 0.0 && fabs(lean[i].residual) < 1e-12);
         const sim_result *ed = &lean[0], *sa = &lean[1];
         CHECK(ed->axle[0].loss_j > 0.0 && ed->axle[1].loss_j > 0.0); /* both drive */
@@ -621,15 +624,7 @@ static void two_drivetrains_book_the_same_traced_or_not(void)
             CHECK(ed->trace_miss_s > 0.0); /* beyond the front's speed limit */
         if (variant == 2)
             CHECK(ed->adhesion_limited_s > 0.0);
-        if (variant == 3)
-            CHECK(ed->unmet_j > 0.0 && ed->trace_miss_s > 0.0);
-        if (variant == 4)
-            CHECK(ed->regen_limited_s > 0.0);
-        if (variant == 5)
-            CHECK(ed->soc_min_reached && ed->undelivered_j > 0.0);
-        if (variant == 6)
-            CHECK(ed->soc_max_reached);
-        free(soc);
+        pack_variant_flags(ed, variant);
         car_free(&c);
         dt_model_free(other);
     }
