@@ -1007,35 +1007,16 @@ static ev_status beyond_drivetrains(double tau, double speed, ev_err *err)
                       "side torque %.1f N m at %.2f m/s exceeds the drivetrains", tau, speed);
 }
 
-/* Split tau with a strategy, r clamped into the feasible interval with the caps. */
-static ev_status split_capped(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
-                              double speed, double tau, double lo_extra, const side_env *env,
-                              const caps *cp, alloc_result *out, ev_err *err)
-{
-    double lo = 0.5, hi = 0.5;
-    if (tau != 0.0 && !r_interval(v, env, tau, lo_extra, cp, &lo, &hi))
-        return beyond_drivetrains(tau, speed, err);
-    const double want = strategy_r(v, map, s, env, speed, tau, lo, hi);
-    const double r = ev_min(ev_max(want, lo), hi);
-    const ev_status st = fill_result(v, env, tau, r, out, err);
-    if (st == EV_OK && tau != 0.0 && r != want && (cp->front < HUGE_VAL || cp->rear < HUGE_VAL) &&
-        v->front.dt && v->rear.dt) {
-        /* moved by a cap, or by an envelope? only the former is the cap's doing (one axle: r is
-         * that axle's whatever the caps, and tau, within the capped envelope, is within the
-         * uncapped one) */
-        double lo0, hi0;
-        out->cap_bound = !r_interval(v, env, tau, lo_extra, &NO_CAPS, &lo0, &hi0) ||
-                         ev_min(ev_max(want, lo0), hi0) != r;
-    }
-    return st;
-}
-
 ev_status alloc_split(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s, double speed,
                       double tau, double lo_extra, alloc_result *out, ev_err *err)
 {
     side_env env;
     side_envelopes(v, speed, tau < 0.0, &env);
-    return split_capped(v, map, s, speed, tau, lo_extra, &env, &NO_CAPS, out, err);
+    double lo = 0.5, hi = 0.5;
+    if (tau != 0.0 && !r_interval(v, &env, tau, lo_extra, &NO_CAPS, &lo, &hi))
+        return beyond_drivetrains(tau, speed, err);
+    const double want = strategy_r(v, map, s, &env, speed, tau, lo, hi);
+    return fill_result(v, &env, tau, ev_min(ev_max(want, lo), hi), out, err);
 }
 
 alloc_request alloc_request_at(double speed_m_s, double side_torque_nm)
@@ -1078,6 +1059,7 @@ ev_status alloc_one_side(const alloc_vehicle *v, const dt_row *row, alloc_rows *
         return st;
     *general = braking && -(w.power_w + 0.0) > charge_power_max_w;
     const int k = front ? 0 : 1, o = 1 - k; /* the axle's and the other's */
+    out->r = tau != 0.0 ? (front ? 1.0 : 0.0) : 0.5;
     out->delivered_nm = tau;
     out->loss_w = w.loss_w + 0.0; /* the other axle's +0.0, as fill_result adds */
     out->power_elec_w = w.power_w + 0.0;
@@ -1089,6 +1071,25 @@ ev_status alloc_one_side(const alloc_vehicle *v, const dt_row *row, alloc_rows *
     out->capped = !braking && tau < demand * (1.0 - 1e-12);
     out->cap_bound = out->capped && t_max < ev_min(e, HUGE_VAL);
     return EV_OK;
+}
+
+/* An alloc_lean into an alloc_result (friction and regen_limited left to the caller). */
+static void result_of(const alloc_lean *l, alloc_result *out)
+{
+    out->r = l->r;
+    out->front_nm = l->axle_nm[0];
+    out->rear_nm = l->axle_nm[1];
+    out->delivered_nm = l->delivered_nm;
+    out->loss_w = l->loss_w;
+    out->power_elec_w = l->power_elec_w;
+    out->front_motor_w = l->motor_w[0];
+    out->front_inverter_w = l->inverter_w[0];
+    out->front_gearbox_w = l->gearbox_w[0];
+    out->rear_motor_w = l->motor_w[1];
+    out->rear_inverter_w = l->inverter_w[1];
+    out->rear_gearbox_w = l->gearbox_w[1];
+    out->capped = l->capped;
+    out->cap_bound = l->cap_bound;
 }
 
 /* alloc_side_rows for a car with one drivetrain (alloc_one_side), into an alloc_result. */
@@ -1109,27 +1110,15 @@ static ev_status one_drivetrain(const alloc_vehicle *v, const alloc_request *req
                        front ? cp->front : cp->rear, req->charge_power_max_w, &o, general, err);
     if (st != EV_OK || *general)
         return st;
-    const double tau = o.delivered_nm, r = tau != 0.0 ? (front ? 1.0 : 0.0) : 0.5;
-    out->r = r;
-    out->front_nm = tau == 0.0 ? 0.0 : r * tau;
+    const double tau = o.delivered_nm, r = o.r;
+    result_of(&o, out);
+    out->front_nm = tau == 0.0 ? 0.0 : r * tau; /* the absent axle's too (r tau, +-0) */
     out->rear_nm = tau == 0.0 ? 0.0 : (1.0 - r) * tau;
-    out->delivered_nm = tau;
     out->friction_nm = req->side_torque_nm < 0.0 ? req->side_torque_nm - tau : 0.0;
-    out->loss_w = o.loss_w;
-    out->power_elec_w = o.power_elec_w;
-    out->front_motor_w = o.motor_w[0];
-    out->front_inverter_w = o.inverter_w[0];
-    out->front_gearbox_w = o.gearbox_w[0];
-    out->rear_motor_w = o.motor_w[1];
-    out->rear_inverter_w = o.inverter_w[1];
-    out->rear_gearbox_w = o.gearbox_w[1];
-    out->capped = o.capped;
-    out->regen_limited = false;
-    out->cap_bound = o.cap_bound;
     return EV_OK;
 }
 
-/* Two drivetrains' envelopes at the speed of rows (lent), traction or braking. */
+/* The drivetrains' envelopes at the speed of rows (lent), traction or braking. */
 static void two_env(const alloc_vehicle *v, alloc_rows *rows, bool braking, side_env *env)
 {
     env->front_row = &rows->front;
@@ -1139,19 +1128,19 @@ static void two_env(const alloc_vehicle *v, alloc_rows *rows, bool braking, side
     env->rear = row_env(&v->rear, env->rear_row, braking);
 }
 
-/* Two drivetrains: alloc_side_rows' bounds for them (side_max, the braking rule's bound on r,
- * split_capped's interval with the caps and without), the same bits. */
+/* alloc_side_rows' bounds (side_max, the braking rule's bound on r, r's interval with the caps
+ * and without). */
 void alloc_bounds_at(const alloc_vehicle *v, alloc_rows *rows, double speed, double demand,
                      double decel, double cap_front, double cap_rear, alloc_bounds *out)
 {
-    const bool braking = demand < 0.0;
+    const bool braking = demand < 0.0, two = v->front.dt && v->rear.dt;
     const caps cp = {cap_front, cap_rear};
     side_env env;
     two_env(v, rows, braking, &env);
     double lo_extra = 0.0, t_max, tau;
     if (braking) {
         const double z = ev_fmax(decel, 0.0) / EV_G_M_S2;
-        if (v->braking == ALLOC_BRAKING_FRONT_FIRST)
+        if (v->braking == ALLOC_BRAKING_FRONT_FIRST && two)
             lo_extra = ev_fmin(1.0, v->stability_b_over_l + v->stability_h_over_l * z);
         t_max = side_max(v, &env, lo_extra, &cp);
         tau = ev_max(regen_fade(v, speed) * demand, -t_max);
@@ -1167,7 +1156,8 @@ void alloc_bounds_at(const alloc_vehicle *v, alloc_rows *rows, double speed, dou
                           .lo = 0.5,
                           .hi = 0.5,
                           .braking = braking,
-                          .caps_set = cp.front < HUGE_VAL || cp.rear < HUGE_VAL,
+                          /* one axle: r is that axle's whatever the caps */
+                          .caps_set = two && (cp.front < HUGE_VAL || cp.rear < HUGE_VAL),
                           .capped = !braking && tau < demand * (1.0 - 1e-12)};
     out->feasible = tau == 0.0 || r_interval(v, &env, tau, lo_extra, &cp, &out->lo, &out->hi);
     if (tau != 0.0 && out->caps_set)
@@ -1176,11 +1166,13 @@ void alloc_bounds_at(const alloc_vehicle *v, alloc_rows *rows, double speed, dou
     out->capped_by_cap = out->capped && t_max < side_max(v, &env, 0.0, &NO_CAPS);
 }
 
-/* Two drivetrains: the strategy's split within the bounds b and its evaluation (split_capped,
- * fill_result), the same bits, into an alloc_lean. */
-ev_status alloc_two_side(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
-                         const alloc_bounds *b, double charge_power_max_w, alloc_lean *out,
-                         bool *general, ev_err *err)
+/* The strategy's split within the bounds b and its evaluation (fill_result's), into an
+ * alloc_lean; whether a cap moved r (only a cap's doing, not an envelope's, is cap_bound).
+ * Inlined in both its callers, alloc_two_side (the simulation's step) and alloc_side_rows:
+ * called out of line from the step, it cost four strategies 1.2 % more instructions. */
+static inline __attribute__((always_inline)) ev_status
+split_side(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s, const alloc_bounds *b,
+           double charge_power_max_w, alloc_lean *out, bool *general, ev_err *err)
 {
     const double tau = b->tau;
     if (!b->feasible)
@@ -1200,6 +1192,7 @@ ev_status alloc_two_side(const alloc_vehicle *v, const alloc_map *map, alloc_str
     /* as split_capped: moved by a cap, or by an envelope? */
     bool bound = tau != 0.0 && r != want && b->caps_set &&
                  (!b->feasible0 || ev_min(ev_max(want, b->lo0), b->hi0) != r);
+    out->r = r;
     out->delivered_nm = tau;
     out->axle_nm[0] = tau == 0.0 ? 0.0 : r * tau;
     out->axle_nm[1] = tau == 0.0 ? 0.0 : (1.0 - r) * tau;
@@ -1215,6 +1208,13 @@ ev_status alloc_two_side(const alloc_vehicle *v, const alloc_map *map, alloc_str
     out->cap_bound = bound || b->capped_by_cap;
     *general = b->braking && -out->power_elec_w > charge_power_max_w;
     return EV_OK;
+}
+
+ev_status alloc_two_side(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
+                         const alloc_bounds *b, double charge_power_max_w, alloc_lean *out,
+                         bool *general, ev_err *err)
+{
+    return split_side(v, map, s, b, charge_power_max_w, out, general, err);
 }
 
 /* What alloc_request_valid found wrong with req. */
@@ -1248,41 +1248,34 @@ ev_status alloc_side_rows(const alloc_vehicle *v, const alloc_map *map, alloc_st
         if (!general)
             return st;
     }
-    if (demand >= 0.0) {
-        side_env env;
-        side_envelopes_from(v, rows, speed, false, &env);
-        const double t_max = side_max(v, &env, 0.0, &cp);
-        const double tau = ev_min(demand, t_max);
-        out->capped = tau < demand * (1.0 - 1e-12);
-        const ev_status st = split_capped(v, map, s, speed, tau, 0.0, &env, &cp, out, err);
-        out->cap_bound =
-            out->cap_bound || (out->capped && t_max < side_max(v, &env, 0.0, &NO_CAPS));
-        return st;
+    /* the bounds and the split (alloc_bounds_at, alloc_two_side); braking: the battery, and
+     * friction takes the rest */
+    alloc_rows own;
+    if (!rows || rows->speed_m_s != speed) {
+        alloc_rows_at(v, speed, &own);
+        rows = &own;
     }
-    /* Braking: the front_first rule as a bound on r, the others as caps; fade, envelopes,
-     * battery; friction takes the rest. */
-    const double z = ev_fmax(req->decel_m_s2, 0.0) / EV_G_M_S2;
-    const double r_stab = v->braking == ALLOC_BRAKING_FRONT_FIRST && v->front.dt && v->rear.dt
-                              ? ev_fmin(1.0, v->stability_b_over_l + v->stability_h_over_l * z)
-                              : 0.0;
-    side_env env;
-    side_envelopes_from(v, rows, speed, true, &env);
-    const double b_max = side_max(v, &env, r_stab, &cp);
-    double tau = ev_max(regen_fade(v, speed) * demand, -b_max);
-    ev_status st = split_capped(v, map, s, speed, tau, r_stab, &env, &cp, out, err);
-    if (st == EV_OK && -out->power_elec_w > req->charge_power_max_w) {
+    alloc_bounds b;
+    alloc_bounds_at(v, rows, speed, demand, req->decel_m_s2, cp.front, cp.rear, &b);
+    alloc_lean l;
+    bool over = false;
+    ev_status st = split_side(v, map, s, &b, req->charge_power_max_w, &l, &over, err);
+    if (st != EV_OK)
+        return st;
+    result_of(&l, out);
+    if (over) {
         /* the largest share of tau the battery can take, at the same split */
-        regen_ctx rc = {v, &env, tau, out->r, req->charge_power_max_w};
+        side_env env;
+        two_env(v, rows, true, &env);
+        regen_ctx rc = {v, &env, b.tau, out->r, req->charge_power_max_w};
         const double a = ev_feasible_max(regen_excess, &rc, 0.0, 1.0,
                                          -out->power_elec_w - req->charge_power_max_w, 1e-15,
                                          1e-9 * fabs(req->charge_power_max_w));
-        tau *= a;
-        const bool bound = out->cap_bound;
-        st = fill_result(v, &env, tau, out->r, out, err);
-        out->cap_bound = bound;
+        st = fill_result(v, &env, b.tau * a, out->r, out, err);
         out->regen_limited = true;
     }
-    out->friction_nm = demand - out->delivered_nm;
+    if (b.braking)
+        out->friction_nm = demand - out->delivered_nm;
     return st;
 }
 

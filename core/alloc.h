@@ -277,6 +277,7 @@ ev_status alloc_side_rows(const alloc_vehicle *v, const alloc_map *map, alloc_st
 /* A side's allocation reduced to what a ledger reads (alloc_one_side, alloc_two_side): what
  * alloc_side_rows gives, bit for bit, in these fields. */
 typedef struct alloc_lean {
+    double r;            /* front share of the delivered side torque */
     double delivered_nm; /* side torque the drivetrains deliver */
     double axle_nm[2];   /* at one wheel of the front [0] and the rear [1] axle (alloc_result's
                             front_nm and rear_nm) */
@@ -296,30 +297,31 @@ ev_status alloc_one_side(const alloc_vehicle *v, const dt_row *row, alloc_rows *
                          double demand, double cap_nm, double charge_power_max_w, alloc_lean *out,
                          bool *general, ev_err *err);
 
-/* What alloc_side_rows works out of a request on a car with two drivetrains before it asks the
- * strategy (alloc_bounds_at): the envelopes, the torque the drivetrains can take, the bounds on
- * r with the caps and without; alike for every strategy asked the same request at one step. */
+/* What alloc_side_rows works out of a request before it asks the strategy (alloc_bounds_at): the
+ * envelopes, the torque the drivetrains can take, the bounds on r with the caps and without;
+ * alike for every strategy asked the same request at one step. */
 typedef struct alloc_bounds {
-    alloc_rows *rows;           /* both drivetrains' rows at speed, lent */
+    alloc_rows *rows;           /* the drivetrains' rows at speed, lent */
     double speed, tau;          /* the request's speed; the side torque to split */
     double env_front, env_rear; /* the wheel envelopes before the caps */
     double lo, hi;              /* r's feasible interval with the caps */
     double lo0, hi0;            /* and without them (where caps_set and tau != 0) */
     bool braking, feasible;     /* tau within the drivetrains (else EV_ERANGE) */
-    bool feasible0, caps_set;   /* the interval without caps exists; a cap is set */
+    bool feasible0, caps_set;   /* the interval without caps exists; a cap is set on a split
+                                   between two drivetrains */
     bool capped, capped_by_cap; /* traction held back; by a cap (alloc_result.cap_bound) */
 } alloc_bounds;
 
 /* The bounds of the request of speed, demand, decel (decel_m_s2) and wheel caps cap_front and
- * cap_rear on a car with two drivetrains, its rows lent (at speed); no check of the request
- * (alloc_request_valid). */
+ * cap_rear, its rows lent (at speed); no check of the request (alloc_request_valid). */
 void alloc_bounds_at(const alloc_vehicle *v, alloc_rows *rows, double speed, double demand,
                      double decel, double cap_front, double cap_rear, alloc_bounds *out);
 
-/* The side of a car with two drivetrains, what alloc_side_rows gives it for the request whose
- * bounds b are (alloc_bounds_at, on a vehicle that differs at most in its DC link) with
- * charge_power_max_w, without the request and the result it assembles; *general as
- * alloc_one_side's. */
+/* The strategy's split of the request whose bounds b are (alloc_bounds_at, on a vehicle that
+ * differs at most in its DC link) and its evaluation, without the request and the result
+ * alloc_side_rows assembles (alloc_side_rows takes its split from here; the simulation calls it
+ * for a car with two drivetrains); *general: the charging power is beyond charge_power_max_w,
+ * which alloc_side_rows holds it to. */
 ev_status alloc_two_side(const alloc_vehicle *v, const alloc_map *map, alloc_strategy s,
                          const alloc_bounds *b, double charge_power_max_w, alloc_lean *out,
                          bool *general, ev_err *err);
