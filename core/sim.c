@@ -191,10 +191,11 @@ static inline void axle_account(sim_ctx *c, const alloc_result *r, double mult, 
     }
 }
 
-/* What a lean step reads of an alloc_result. */
+/* An alloc_result as the lean step reads it (alloc.c's result_of the other way). */
 static alloc_lean lean_of(const alloc_result *r)
 {
-    return (alloc_lean){.delivered_nm = r->delivered_nm,
+    return (alloc_lean){.r = r->r,
+                        .delivered_nm = r->delivered_nm,
                         .axle_nm = {r->front_nm, r->rear_nm},
                         .loss_w = r->loss_w,
                         .power_elec_w = r->power_elec_w,
