@@ -1257,7 +1257,7 @@ ev_status alloc_side_rows(const alloc_vehicle *v, const alloc_map *map, alloc_st
     }
     alloc_bounds b;
     alloc_bounds_at(v, rows, speed, demand, req->decel_m_s2, cp.front, cp.rear, &b);
-    alloc_lean l;
+    alloc_lean l = {0}; /* set by split_side when it returns EV_OK (gcc -O2 cannot see it) */
     bool over = false;
     ev_status st = split_side(v, map, s, &b, req->charge_power_max_w, &l, &over, err);
     if (st != EV_OK)
