@@ -134,7 +134,23 @@ add_library(evapi STATIC server/api_error.c server/api_decode.c server/api_spec.
   server/api_size.c server/api_work.c server/api_powertrain.c server/api_cache.c
   server/api_text.c server/api_json.c server/api_dtoa.cc ${CMAKE_CURRENT_BINARY_DIR}/schema_data.c)
 target_include_directories(evapi PUBLIC server ${CMAKE_CURRENT_BINARY_DIR})
-target_link_libraries(evapi PUBLIC evcore PkgConfig::CJSON PkgConfig::NETTLE PkgConfig::DCONV Threads::Threads PRIVATE ev_flags)
+# double-conversion from its static archive where the -dev package has it (Debian's does), and
+# the C++ runtime it needs linked in: a process then maps no libstdc++ (about 2 MB and thousands
+# of relocations), 1.5 ms less for every `evtorque` run (docs/performance.md, twelfth round).
+# Sanitizer builds link it as a shared library.
+if(NOT EVTORQUE_SANITIZE)
+  find_library(EV_DCONV_A NAMES libdouble-conversion.a HINTS ${DCONV_LIBRARY_DIRS})
+endif()
+if(EV_DCONV_A)
+  message(STATUS "double-conversion: static (${EV_DCONV_A})")
+  target_include_directories(evapi PRIVATE ${DCONV_INCLUDE_DIRS})
+  target_link_libraries(evapi PUBLIC evcore PkgConfig::CJSON PkgConfig::NETTLE ${EV_DCONV_A}
+    Threads::Threads PRIVATE ev_flags)
+  target_link_options(evapi INTERFACE -static-libstdc++ -static-libgcc)
+else()
+  target_link_libraries(evapi PUBLIC evcore PkgConfig::CJSON PkgConfig::NETTLE PkgConfig::DCONV
+    Threads::Threads PRIVATE ev_flags)
+endif()
 
 add_executable(evtorque server/cli_main.c server/cli_cmds.c server/cli_batch.c)
 target_link_libraries(evtorque PRIVATE evapi Threads::Threads ev_flags)

@@ -250,13 +250,13 @@ static bool alloc_table(mot_model *m, size_t nw, size_t nt, bool physical)
     bool ok = m->w && m->t && m->idle_loss;
     if (physical) { /* the loss in drive, with what the inverter needs; its split apart */
         /* not zeroed: tabulate_physical writes every node (solved, or the nearest solved one's
-         * copy), and zeroing the 0.8 MB was a tenth of a new motor's cost */
+         * copy), and zeroing the 0.6 MB was a tenth of a new motor's cost. The copper loss is
+         * not kept (the total less the others): every new page costs (docs/performance.md) */
         m->drive = malloc(nw * nt * MOT_DRIVE_N * sizeof *m->drive);
-        m->cu = malloc(nw * nt * sizeof *m->cu);
         m->fe = malloc(nw * nt * sizeof *m->fe);
-        m->mech = malloc(nw * nt * sizeof *m->mech);
+        m->mech = malloc(nw * sizeof *m->mech);
         m->idle = calloc(nw, sizeof *m->idle);
-        ok = ok && m->drive && m->cu && m->fe && m->mech && m->idle;
+        ok = ok && m->drive && m->fe && m->mech && m->idle;
     } else {
         m->loss = alloc_doubles(nw * nt);
         ok = ok && m->loss;
@@ -281,9 +281,8 @@ static void solve_node(mot_model *m, size_t i, int j, double shift, double *hint
         p.loss_w, sq ? p.current_peak_a * p.current_peak_a : p.current_peak_a,
         sq ? p.modulation_index * p.modulation_index : p.modulation_index, p.power_factor};
     memcpy(m->drive + k * MOT_DRIVE_N, drive, sizeof drive);
-    m->cu[k] = p.copper_w;
     m->fe[k] = p.iron_w;
-    m->mech[k] = p.mech_w;
+    m->mech[i] = p.mech_w; /* the same at every node of the row */
 }
 
 /* Evaluate the physical model on a grid: speeds 0..w_max, torques across both envelopes (in the
@@ -330,13 +329,11 @@ static void tabulate_physical(mot_model *m)
             for (int side = 0; side < 2; side++)
                 if (s < len[side])
                     solve_node(m, i, side ? n0 - 1 - s : n0 + s, shift, hint[side]);
-        double *const arr[] = {m->cu, m->fe, m->mech};
         for (size_t j = 0; j < m->nt; j++) {
             const size_t js = j < (size_t)j_lo ? (size_t)j_lo : j > (size_t)j_hi ? (size_t)j_hi : j;
             if (js == j)
                 continue;
-            for (size_t a = 0; a < sizeof arr / sizeof arr[0]; a++)
-                arr[a][i * m->nt + j] = arr[a][i * m->nt + js];
+            m->fe[i * m->nt + j] = m->fe[i * m->nt + js];
             memcpy(m->drive + (i * m->nt + j) * MOT_DRIVE_N,
                    m->drive + (i * m->nt + js) * MOT_DRIVE_N, MOT_DRIVE_N * sizeof *m->drive);
         }
@@ -522,7 +519,6 @@ void mot_model_free(mot_model *m)
     free(m->w);
     free(m->t);
     free(m->loss);
-    free(m->cu);
     free(m->fe);
     free(m->mech);
     free(m->drive);
@@ -645,9 +641,9 @@ static ev_status eval_row(const mot_model *m, const mot_row *row, double torque_
     double q[MOT_DRIVE_N];
     bilinear_drive(m->drive, m->nt, i, j, u, v, q);
     out->loss_w = q[0];
-    out->copper_w = split ? bilinear(m->cu, m->nt, i, j, u, v) : 0.0;
     out->iron_w = split ? bilinear(m->fe, m->nt, i, j, u, v) : 0.0;
-    out->mech_w = split ? bilinear(m->mech, m->nt, i, j, u, v) : 0.0;
+    out->mech_w = split ? (1 - u) * m->mech[i] + u * m->mech[i + 1] : 0.0;
+    out->copper_w = split ? ev_fmax(q[0] - out->iron_w - out->mech_w, 0.0) : 0.0;
     const bool sq = m->ops->drive_from_squares;
     out->current_peak_a = sq ? sqrt(ev_fmax(q[1], 0.0)) : q[1];
     out->modulation_index = sq ? sqrt(ev_fmax(q[2], 0.0)) : q[2];

@@ -76,7 +76,9 @@ struct mot_model {
     size_t nw, nt;
     double *w, *t;          /* axes */
     double *loss;           /* [nw * nt] a measured table's */
-    double *cu, *fe, *mech; /* [nw * nt] a physical model's loss split */
+    /* a physical model's loss split: the iron loss of each node [nw * nt] and the mechanical of
+     * each speed [nw] (it depends on speed alone); the copper loss is the rest of the total */
+    double *fe, *mech;
     double *drive; /* physical: loss, current, modulation index and power factor of each node side
                     * by side [nw * nt * MOT_DRIVE_N], what a drivetrain's every evaluation reads:
                     * one place in memory per node */

@@ -22,15 +22,18 @@
 #include <time.h>
 #include <unistd.h>
 
-#define CLI_BATCH_CACHE 32        /* drivetrain pairs whose built models a batch keeps */
-#define OUT_BUFFER      (1 << 20) /* bytes of --out written at once */
-#define WRITE_EVERY     32        /* items done between the writer's wake-ups */
+#define CLI_BATCH_CACHE 32 /* drivetrain pairs whose built models a batch keeps */
+/* bytes of --out written at once: a new page costs about 10 us on the first touch here
+ * (docs/performance.md), so the buffer is a few pages that are used again, not a megabyte */
+#define OUT_BUFFER  (1 << 16)
+#define WRITE_EVERY 32 /* items done between the writer's wake-ups */
 
 typedef struct batch_item {
     char *source; /* file name or "line N" */
     size_t index; /* place in the whole input (kept under --shard, so shards merge by it) */
-    char *text;   /* the spec */
+    char *text;   /* the spec: a line of batch.input, or a file's own copy (owns_text) */
     size_t len;
+    bool owns_text;
     char *output; /* the result line (JSONL) or rows (CSV), once done */
     int status;   /* 0 ok, 2 bad spec, 1 internal */
     bool done;
@@ -40,6 +43,7 @@ typedef struct batch {
     pthread_mutex_t lock; /* guards every field below */
     pthread_cond_t progress;
     batch_item *items;
+    char *input; /* a JSONL input as read: its lines are the items' texts */
     size_t n, n_done, n_written, n_failed;
     bool csv;
     FILE *out;
@@ -216,35 +220,55 @@ static void run_group_cb(void *ctx, size_t g)
     run_group(ctx, g);
 }
 
-/* Write finished items in input order; report progress. Called by the main thread. */
+/* Write the finished items that are next in input order; report progress (called with b->lock
+ * held, which it lets go while it writes). */
+static void write_ready(batch *b, bool tty)
+{
+    while (b->n_written < b->n && b->items[b->n_written].done) {
+        batch_item *it = &b->items[b->n_written++];
+        pthread_mutex_unlock(&b->lock);
+        fputs(it->output ? it->output : "{\"error\":{\"code\":\"out_of_memory\"}}", b->out);
+        if (!b->csv)
+            fputc('\n', b->out);
+        free(it->output);
+        it->output = NULL;
+        pthread_mutex_lock(&b->lock);
+    }
+    if (tty) {
+        const double el = now_s() - b->t_start, rate = el > 0 ? (double)b->n_done / el : 0.0;
+        const int w = 30, filled = (int)((double)w * (double)b->n_done / (double)b->n);
+        fprintf(stderr, "\r[%.*s%*s] %zu/%zu  %.1f specs/s  ETA %.0f s ", filled,
+                "##############################", w - filled, "", b->n_done, b->n, rate,
+                rate > 0 ? (double)(b->n - b->n_done) / rate : 0.0);
+    }
+}
+
+/* Write finished items in input order as the workers finish them; report progress. Called by
+ * the main thread. */
 static void writer(batch *b, bool tty)
 {
     pthread_mutex_lock(&b->lock);
     while (b->n_written < b->n) {
-        while (b->n_written < b->n && b->items[b->n_written].done) {
-            batch_item *it = &b->items[b->n_written++];
-            pthread_mutex_unlock(&b->lock);
-            fputs(it->output ? it->output : "{\"error\":{\"code\":\"out_of_memory\"}}", b->out);
-            if (!b->csv)
-                fputc('\n', b->out);
-            free(it->output);
-            it->output = NULL;
-            pthread_mutex_lock(&b->lock);
-        }
-        if (tty) {
-            const double el = now_s() - b->t_start, rate = el > 0 ? (double)b->n_done / el : 0.0;
-            const int w = 30, filled = (int)((double)w * (double)b->n_done / (double)b->n);
-            fprintf(stderr, "\r[%.*s%*s] %zu/%zu  %.1f specs/s  ETA %.0f s ", filled,
-                    "##############################", w - filled, "", b->n_done, b->n, rate,
-                    rate > 0 ? (double)(b->n - b->n_done) / rate : 0.0);
-        }
+        write_ready(b, tty);
         if (b->n_written < b->n)
             pthread_cond_wait(&b->progress, &b->lock);
     }
     pthread_mutex_unlock(&b->lock);
 }
 
-static int add_item(batch *b, size_t *cap, const char *source, const char *text, size_t len)
+/* One thread: every group on this one, each group's lines written as it ends (no worker to
+ * start, and a line leaves while it is still in the caches). */
+static void run_here(batch *b, size_t groups, bool tty)
+{
+    for (size_t g = 0; g < groups; g++) {
+        run_group(b, g);
+        pthread_mutex_lock(&b->lock);
+        write_ready(b, tty);
+        pthread_mutex_unlock(&b->lock);
+    }
+}
+
+static int add_item(batch *b, size_t *cap, const char *source, char *text, size_t len, bool owned)
 {
     if (b->n == *cap) {
         *cap = *cap ? 2 * *cap : 64;
@@ -255,20 +279,27 @@ static int add_item(batch *b, size_t *cap, const char *source, const char *text,
     }
     b->items[b->n] = (batch_item){.source = dup_string(source, strlen(source)),
                                   .index = b->n,
-                                  .text = dup_string(text, len),
-                                  .len = len};
+                                  .text = text,
+                                  .len = len,
+                                  .owns_text = owned};
     if (!b->items[b->n].source || !b->items[b->n].text)
         return -1;
     b->n++;
     return 0;
 }
 
+/* The whole file at path (*len bytes, not terminated), in one allocation of its size where
+ * fstat knows it (every first touch of a page costs, docs/performance.md), else grown. */
 static char *slurp(const char *path, size_t *len)
 {
     FILE *f = fopen(path, "rb");
     if (!f)
         return NULL;
-    size_t cap = 1 << 16, n = 0;
+    struct stat st;
+    const bool sized = !fstat(fileno(f), &st) && S_ISREG(st.st_mode) && st.st_size >= 0 &&
+                       (unsigned long long)st.st_size < (256ull << 20);
+    /* one byte more than its size: a read that fills the buffer is not the end */
+    size_t cap = sized ? (size_t)st.st_size + 1 : 1 << 16, n = 0;
     char *buf = malloc(cap);
     size_t got;
     while (buf && (got = fread(buf + n, 1, cap - n, f)) > 0) {
@@ -318,9 +349,10 @@ static int load_items(batch *b, const char *path)
             char full[4096];
             size_t len = 0;
             snprintf(full, sizeof full, "%s/%s", path, names[i]);
-            char *text = slurp(full, &len);
-            rc = rc || !text || add_item(b, &cap, names[i], text, len);
-            free(text);
+            char *text = rc ? NULL : slurp(full, &len);
+            rc = rc || !text || add_item(b, &cap, names[i], text, len, true);
+            if (rc)
+                free(text);
             free(names[i]);
         }
         free(names);
@@ -330,6 +362,7 @@ static int load_items(batch *b, const char *path)
     char *text = slurp(path, &len);
     if (!text)
         return -1;
+    b->input = text; /* the lines are borrowed from it until free_items */
     size_t line_no = 1;
     for (char *p = text; p < text + len; line_no++) {
         char *end = memchr(p, '\n', (size_t)(text + len - p));
@@ -337,14 +370,11 @@ static int load_items(batch *b, const char *path)
         if (strspn(p, " \t\r") < l) {
             char src[32];
             snprintf(src, sizeof src, "line %zu", line_no);
-            if (add_item(b, &cap, src, p, l)) {
-                free(text);
+            if (add_item(b, &cap, src, p, l, false))
                 return -1;
-            }
         }
         p += l + 1;
     }
-    free(text);
     return 0;
 }
 
@@ -398,10 +428,12 @@ static void free_items(batch *b)
 {
     for (size_t i = 0; i < b->n; i++) {
         free(b->items[i].source);
-        free(b->items[i].text);
+        if (b->items[i].owns_text)
+            free(b->items[i].text);
         free(b->items[i].output);
     }
     free(b->items);
+    free(b->input);
 }
 
 /* Keep items index % n == i only (0-based shard i of n). */
@@ -413,7 +445,8 @@ static void shard(batch *b, size_t i, size_t n)
             b->items[k++] = b->items[j];
         } else {
             free(b->items[j].source);
-            free(b->items[j].text);
+            if (b->items[j].owns_text)
+                free(b->items[j].text);
         }
     }
     b->n = k;
@@ -500,12 +533,18 @@ int cli_batch(int argc, char **argv)
     const size_t per = b.n / (jobs > 0 ? (size_t)jobs : 1);
     b.group = per < 1 ? 1 : per > API_SIM_GROUP_MAX ? API_SIM_GROUP_MAX : per;
     const size_t groups = (b.n + b.group - 1) / b.group;
-    const int started = api_work_start(&w, groups, (int)jobs, run_group_cb, &b);
-    if (started == 0)
-        api_work_join(&w); /* no thread: every item runs here, then is written */
-    writer(&b, isatty(STDERR_FILENO));
-    if (started > 0)
+    const bool tty = isatty(STDERR_FILENO);
+    int started = 0;
+    if (jobs > 1)
+        started = api_work_start(&w, groups, (int)jobs, run_group_cb, &b);
+    if (started > 0) {
+        writer(&b, tty);
         api_work_join(&w);
+    } else {
+        if (jobs > 1)
+            api_work_discard(&w); /* no thread could be started */
+        run_here(&b, groups, tty);
+    }
     int rc = 0;
     for (size_t i = 0; i < b.n; i++)
         rc = b.items[i].status == 1 ? 1 : (rc ? rc : b.items[i].status);
@@ -516,8 +555,8 @@ int cli_batch(int argc, char **argv)
     fprintf(stderr,
             "%sbatch: %zu specs, %zu ok, %zu failed in %.2f s (%.1f specs/s, %zu threads; "
             "models built %ld times, reused %ld)\n",
-            isatty(STDERR_FILENO) ? "\n" : "", b.n, b.n - b.n_failed, b.n_failed, el,
-            el > 0 ? (double)b.n / el : 0.0, started ? (size_t)started : 1, misses, hits);
+            tty ? "\n" : "", b.n, b.n - b.n_failed, b.n_failed, el, el > 0 ? (double)b.n / el : 0.0,
+            started ? (size_t)started : 1, misses, hits);
     api_cache_free(b.cache);
     /* every result must reach its file: a full disk or a closed pipe is a failure, said */
     const bool written = fflush(b.out) == 0 && !ferror(b.out);
