@@ -74,8 +74,8 @@ struct mot_model {
     double est_current_max_a; /* table/polynomial: inverter current at the envelope */
     /* a table: measured (MOT_LOSS_TABLE) or tabulated physical model */
     size_t nw, nt;
-    double *w, *t;          /* axes */
-    double *loss;           /* [nw * nt] a measured table's */
+    double *w, *t; /* axes */
+    double *loss;  /* [nw * nt] a measured table's */
     /* a physical model's loss split: the iron loss of each node [nw * nt] and the mechanical of
      * each speed [nw] (it depends on speed alone); the copper loss is the rest of the total */
     double *fe, *mech;

@@ -532,7 +532,14 @@ static bool same_cycle(const cyc_trace *a, const cyc_trace *b)
            (a->grade_rad == b->grade_rad || !memcmp(a->grade_rad, b->grade_rad, bytes));
 }
 
-int api_simulate_group(const api_spec *const *s, const api_models *const *m, size_t n, cJSON **out)
+/* Where a group's answers go as each is built (group_run): answer g of the group's specs,
+ * owned by the taker. */
+typedef void (*group_take)(void *ctx, size_t g, cJSON *answer);
+
+/* api_simulate_group with each answer handed to take(ctx, g, answer) as soon as it is built
+ * (the next one is built after it: one answer's tree alive at a time). */
+static int group_run(const api_spec *const *s, const api_models *const *m, size_t n,
+                     group_take take, void *ctx)
 {
     sim_setup st[API_SIM_GROUP_MAX];
     sim_config cfg[API_SIM_GROUP_MAX];
@@ -540,8 +547,6 @@ int api_simulate_group(const api_spec *const *s, const api_models *const *m, siz
     alloc_strategy k[SIM_STRATEGIES_MAX];
     size_t in[API_SIM_GROUP_MAX]; /* the specs stepped together: s[in[0]], ... s[in[ready - 1]] */
     size_t runs = 0, ready = 0;
-    for (size_t i = 0; i < n; i++)
-        out[i] = NULL;
     for (size_t i = 0; i < n && i < API_SIM_GROUP_MAX; i++) {
         api_error e = {0};
         if (s[i]->options.traces || s[i]->options.model == 1 ||
@@ -569,28 +574,67 @@ int api_simulate_group(const api_spec *const *s, const api_models *const *m, siz
             continue;
         }
         const size_t i = in[g];
-        out[i] = cJSON_CreateObject();
-        cJSON *results = api_add_object(out[i], "results");
+        cJSON *out = cJSON_CreateObject();
+        cJSON *results = api_add_object(out, "results");
         sim_result res[ALLOC_STRATEGY_COUNT];
         edges_kept kept[2] = {{0}}; /* each axle's histogram edges, printed once */
         for (size_t j = 0; j < s[i]->strategies.n; j++, run++)
             put_result(results, s[i], &st[g], s[i]->strategies.v[j], &r[run], kept, res);
         edges_kept_free(kept);
-        answer_finish(out[i], s[i], &st[g], res, m[i]->key);
+        answer_finish(out, s[i], &st[g], res, m[i]->key);
+        take(ctx, i, out);
     }
     return ok ? 0 : -1;
 }
 
-void api_simulate_some(const api_spec *const *s, const api_models *const *m, size_t n, cJSON **out,
-                       api_error *err)
+static void take_into(void *ctx, size_t g, cJSON *answer)
+{
+    ((cJSON **)ctx)[g] = answer;
+}
+
+int api_simulate_group(const api_spec *const *s, const api_models *const *m, size_t n, cJSON **out)
 {
     for (size_t i = 0; i < n; i++)
         out[i] = NULL;
+    const int rc = group_run(s, m, n, take_into, out);
+    if (rc)
+        for (size_t i = 0; i < n; i++) /* -1: nothing in out */
+            cJSON_Delete(out[i]), out[i] = NULL;
+    return rc;
+}
+
+/* A group's answers into api_simulate_each's taker: answer g is spec base + at[g]'s, kept only
+ * when no allocation failed while it was built (else it is built again alone, done[] not set). */
+typedef struct group_sink {
+    const size_t *at;
+    size_t base;
+    bool *done;
+    api_answer_take take;
+    void *ctx;
+} group_sink;
+
+static void take_checked(void *ctx, size_t g, cJSON *answer)
+{
+    const group_sink *gs = ctx;
+    if (!api_json_intact()) {
+        cJSON_Delete(answer);
+        return;
+    }
+    gs->done[gs->at[g]] = true;
+    gs->take(gs->ctx, gs->base + gs->at[g], answer);
+}
+
+/* api_simulate_each of specs base .. base + n - 1 (n <= API_SIM_GROUP_MAX). */
+static void each_of(const api_spec *const *s, const api_models *const *m, size_t base, size_t n,
+                    api_error *err, api_answer_take take, void *ctx)
+{
+    bool done[API_SIM_GROUP_MAX] = {false};
+    s += base;
+    m += base;
     for (size_t i = 0; i < n;) {
         /* the next group: the specs from i on while their strategies fit in one sim_run_group */
         const api_spec *gs[API_SIM_GROUP_MAX];
         const api_models *gm[API_SIM_GROUP_MAX];
-        cJSON *go[API_SIM_GROUP_MAX];
         size_t at[API_SIM_GROUP_MAX], k = 0, runs = 0, j = i;
         for (; j < n && k < API_SIM_GROUP_MAX; j++) {
             if (!s[j])
@@ -603,19 +647,31 @@ void api_simulate_some(const api_spec *const *s, const api_models *const *m, siz
             at[k++] = j;
         }
         i = j > i ? j : i + 1;
-        if (k < 2 || api_simulate_group(gs, gm, k, go) != 0)
-            continue;
-        const bool intact = api_json_intact(); /* else each is built again alone */
-        for (size_t g = 0; g < k; g++) {
-            if (intact)
-                out[at[g]] = go[g];
-            else
-                cJSON_Delete(go[g]); /* accepts NULL: a spec not stepped with the others */
+        if (k >= 2) {
+            group_sink sink = {at, base, done, take, ctx};
+            group_run(gs, gm, k, take_checked, &sink);
         }
     }
     for (size_t i = 0; i < n; i++)
-        if (s[i] && !out[i])
-            out[i] = api_json_checked(api_simulate_with(s[i], m[i], &err[i]), &err[i]);
+        if (s[i] && !done[i])
+            take(ctx, base + i,
+                 api_json_checked(api_simulate_with(s[i], m[i], &err[base + i]), &err[base + i]));
+}
+
+void api_simulate_each(const api_spec *const *s, const api_models *const *m, size_t n,
+                       api_error *err, api_answer_take take, void *ctx)
+{
+    for (size_t base = 0; base < n; base += API_SIM_GROUP_MAX)
+        each_of(s, m, base, n - base < API_SIM_GROUP_MAX ? n - base : API_SIM_GROUP_MAX, err, take,
+                ctx);
+}
+
+void api_simulate_some(const api_spec *const *s, const api_models *const *m, size_t n, cJSON **out,
+                       api_error *err)
+{
+    for (size_t i = 0; i < n; i++)
+        out[i] = NULL;
+    api_simulate_each(s, m, n, err, take_into, out);
 }
 
 cJSON *api_simulate_run(const api_spec *s, api_error *err)

@@ -39,6 +39,13 @@ int api_simulate_group(const api_spec *const *s, const api_models *const *m, siz
 void api_simulate_some(const api_spec *const *s, const api_models *const *m, size_t n, cJSON **out,
                        api_error *err);
 
+/* api_simulate_some with each answer handed over as soon as it is built, so that one answer's
+ * tree is alive at a time: take(ctx, i, answer) once for every i with s[i] (answer owned by the
+ * taker; NULL with err[i] set), in no set order. */
+typedef void (*api_answer_take)(void *ctx, size_t i, cJSON *answer);
+void api_simulate_each(const api_spec *const *s, const api_models *const *m, size_t n,
+                       api_error *err, api_answer_take take, void *ctx);
+
 /* The core results of every strategy of the spec, without traces: out[k] for each k in
  * s->strategies, and the battery's usable energy (J). The models and maps come from cache when
  * one is given (the spec must then be decoded, its normalised form its own: the key is made

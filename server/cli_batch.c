@@ -6,6 +6,7 @@
  * terminal, a one-line summary otherwise.
  * Thread-safety: the worker threads share only the job table, guarded by its mutex.
  */
+#define _DEFAULT_SOURCE /* MAP_POPULATE */
 #include "api_cache.h"
 #include "api_sim.h"
 #include "api_spec.h"
@@ -14,10 +15,12 @@
 
 #include <dirent.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
@@ -43,7 +46,10 @@ typedef struct batch {
     pthread_mutex_t lock; /* guards every field below */
     pthread_cond_t progress;
     batch_item *items;
-    char *input; /* a JSONL input as read: its lines are the items' texts */
+    char *input; /* a JSONL input as read (input_mapped: mapped, input_len bytes): its lines are
+                  * the items' texts */
+    size_t input_len;
+    bool input_mapped;
     size_t n, n_done, n_written, n_failed;
     bool csv;
     FILE *out;
@@ -188,8 +194,26 @@ static void item_finish(batch *b, batch_item *it, item_run *r)
     pthread_mutex_unlock(&b->lock);
 }
 
+/* A group's items while it runs (run_group), for the answers' taker. */
+typedef struct group_items {
+    batch *b;
+    size_t i0; /* the group's first item */
+    item_run *r;
+    const api_error *err;
+} group_items;
+
+/* api_simulate_each's taker: item i0 + i's answer written out as soon as it is built. */
+static void take_answer(void *ctx, size_t i, cJSON *answer)
+{
+    const group_items *g = ctx;
+    g->r[i].result = answer;
+    g->r[i].err = g->err[i];
+    item_finish(g->b, &g->b->items[g->i0 + i], &g->r[i]);
+}
+
 /* Group g: b->group (up to API_SIM_GROUP_MAX) consecutive items, simulated together where they
- * can be (api_simulate_some: the same answers, their steps overlapped), else one by one. */
+ * can be (api_simulate_each: the same answers, their steps overlapped), else one by one; each
+ * answer finished as soon as it is built, so that one answer's tree is alive at a time. */
 static void run_group(batch *b, size_t g)
 {
     const size_t i0 = g * b->group;
@@ -197,7 +221,6 @@ static void run_group(batch *b, size_t g)
     item_run r[API_SIM_GROUP_MAX];
     const api_spec *s[API_SIM_GROUP_MAX] = {0};
     const api_models *m[API_SIM_GROUP_MAX] = {0};
-    cJSON *out[API_SIM_GROUP_MAX] = {0};
     api_error err[API_SIM_GROUP_MAX];
     for (size_t i = 0; i < n; i++) {
         item_prepare(b, &b->items[i0 + i], &r[i]);
@@ -205,14 +228,11 @@ static void run_group(batch *b, size_t g)
         m[i] = &r[i].m;
         err[i] = r[i].err;
     }
-    api_simulate_some(s, m, n, out, err);
-    for (size_t i = 0; i < n; i++) {
-        if (s[i]) {
-            r[i].result = out[i];
-            r[i].err = err[i];
-        }
-        item_finish(b, &b->items[i0 + i], &r[i]);
-    }
+    for (size_t i = 0; i < n; i++) /* what could not be read or modelled: its error */
+        if (!s[i])
+            item_finish(b, &b->items[i0 + i], &r[i]);
+    group_items gi = {b, i0, r, err};
+    api_simulate_each(s, m, n, err, take_answer, &gi);
 }
 
 static void run_group_cb(void *ctx, size_t g)
@@ -320,6 +340,25 @@ static char *slurp(const char *path, size_t *len)
     return buf;
 }
 
+/* A regular, non-empty file mapped read-only (*len bytes), or NULL: the page cache's pages
+ * themselves, mapped in advance, instead of a copy in new pages. */
+static char *map_file(const char *path, size_t *len)
+{
+    const int fd = open(path, O_RDONLY);
+    if (fd < 0)
+        return NULL;
+    struct stat st;
+    void *p = MAP_FAILED;
+    if (!fstat(fd, &st) && S_ISREG(st.st_mode) && st.st_size > 0 &&
+        (unsigned long long)st.st_size < (256ull << 20))
+        p = mmap(NULL, (size_t)st.st_size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+    close(fd);
+    if (p == MAP_FAILED)
+        return NULL;
+    *len = (size_t)st.st_size;
+    return p;
+}
+
 static int compare_names(const void *a, const void *b)
 {
     return strcmp(*(char *const *)a, *(char *const *)b);
@@ -359,15 +398,22 @@ static int load_items(batch *b, const char *path)
         return rc;
     }
     size_t len = 0;
-    char *text = slurp(path, &len);
+    char *text = map_file(path, &len);
+    b->input_mapped = text != NULL;
+    if (!text)
+        text = slurp(path, &len); /* a pipe, or an empty file */
     if (!text)
         return -1;
     b->input = text; /* the lines are borrowed from it until free_items */
+    b->input_len = len;
     size_t line_no = 1;
     for (char *p = text; p < text + len; line_no++) {
         char *end = memchr(p, '\n', (size_t)(text + len - p));
         const size_t l = end ? (size_t)(end - p) : (size_t)(text + len - p);
-        if (strspn(p, " \t\r") < l) {
+        size_t blank = 0; /* within the line: the text has no terminating NUL */
+        while (blank < l && (p[blank] == ' ' || p[blank] == '\t' || p[blank] == '\r'))
+            blank++;
+        if (blank < l) {
             char src[32];
             snprintf(src, sizeof src, "line %zu", line_no);
             if (add_item(b, &cap, src, p, l, false))
@@ -433,7 +479,10 @@ static void free_items(batch *b)
         free(b->items[i].output);
     }
     free(b->items);
-    free(b->input);
+    if (b->input_mapped)
+        munmap(b->input, b->input_len);
+    else
+        free(b->input);
 }
 
 /* Keep items index % n == i only (0-based shard i of n). */
