@@ -812,3 +812,30 @@ def test_a_full_output_fails_loudly():
         r = subprocess.run([EVT, "simulate", os.path.join(TMP, "one.json")], stdout=full,
                            stderr=subprocess.PIPE, text=True, timeout=120)
         check(r.returncode == 1, "simulate to a full disk exits 1")
+
+
+# a JSONL input read as it lies in the file (mapped, its lines not copied): the last line without
+# a newline, blank lines of spaces, tabs and CRs skipped however they end (one ending exactly at
+# the end of a 4096-byte page, with nothing after it), a CRLF file, and the same specs from a pipe
+def test_batch_input_lines_however_they_end():
+    spec = json.dumps({"preset": "quad-suv", "cycle": "sc03", "strategies": ["ED"]})
+    want = batch_lines(spec_file(json.loads(spec)), "1", TMP)
+    check(len(want) == 1 and "results" in want[0], "the spec alone")
+    bodies = {"no final newline": spec + "\n" + spec,
+              "blank lines": "  \t\n" + spec + "\n\r\n" + spec + "\n \t ",
+              "CRLF": spec + "\r\n" + spec + "\r\n"}
+    blank_tail = spec + "\n" + spec + "\n"
+    bodies["blank to the page's end"] = blank_tail + " " * (4096 - len(blank_tail) % 4096)
+    for what, body in bodies.items():
+        path = os.path.join(TMP, "edge.jsonl")
+        with open(path, "w") as f:
+            f.write(body)
+        if what == "blank to the page's end":
+            check(os.path.getsize(path) % 4096 == 0, "the file ends on a page boundary")
+        got = batch_lines(path, "1", TMP)
+        check(got == want * 2, "%s: two answers, each the spec's alone" % what)
+    r = subprocess.run([EVT, "batch", "/dev/stdin"], input=(spec + "\n" + spec).encode(), capture_output=True, timeout=120)
+    got = [json.loads(l) for l in r.stdout.decode().splitlines() if l.strip()]
+    for l in got:
+        l.pop("index"), l.pop("source")
+    check(r.returncode == 0 and got == want * 2, "the same from standard input")

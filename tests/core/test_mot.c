@@ -400,13 +400,14 @@ static int cmp_double(const void *a, const void *b)
 /* The table at its own nodes is the direct solution: the grid's solver starts each node from
  * its neighbours' (the parabola through their iron losses, one pass where that pass moves it by
  * <= 1e-3), the direct solution from nothing (three passes). Measured: at most 1.5e-5
- * relative. */
+ * relative. The split too: the table keeps the iron loss per node and the mechanical per speed,
+ * the copper loss is the total less both; the three add up to the total. */
 static void tabulated_nodes_equal_the_direct_solution(void)
 {
     const mot_spec s = physical(MOT_PMSM);
     mot_model *m = mot_model_create(&s, NULL);
     const double t_pk = s.ratings.peak_torque_nm, w_max = s.ratings.max_speed_rad_s;
-    double worst = 0.0;
+    double worst = 0.0, worst_split = 0.0;
     int n = 0;
     for (int i = 1; i < 121; i++) { /* the grid: 121 speeds, 60 torques each side of zero */
         const double w = w_max * i / 120.0;
@@ -418,12 +419,21 @@ static void tabulated_nodes_equal_the_direct_solution(void)
                 continue;
             CHECK(mot_model_physical_direct(m, w, t, &b) == EV_OK);
             worst = fmax(worst, fabs(a.loss_w - b.loss_w) / b.loss_w);
+            const double parts[3][2] = {
+                {a.copper_w, b.copper_w}, {a.iron_w, b.iron_w}, {a.mech_w, b.mech_w}};
+            for (int k = 0; k < 3; k++) /* each part against the total: a part may be ~0 */
+                worst_split = fmax(worst_split, fabs(parts[k][0] - parts[k][1]) / b.loss_w);
+            CHECK_NEAR_REL(a.copper_w + a.iron_w + a.mech_w, a.loss_w, 1e-12);
+            CHECK(a.copper_w >= 0.0 && a.iron_w >= 0.0 && a.mech_w >= 0.0);
             n++;
         }
     }
-    printf("  PMSM table at %d nodes: within %.2e of the direct solution\n", n, worst);
+    printf("  PMSM table at %d nodes: within %.2e of the direct solution (its split %.2e of "
+           "the total)\n",
+           n, worst, worst_split);
     CHECK(n > 8000);
     CHECK(worst < 1e-4);
+    CHECK(worst_split < 1e-4);
     mot_model_free(m);
 }
 
