@@ -154,6 +154,14 @@ endif()
 
 add_executable(evtorque server/cli_main.c server/cli_cmds.c server/cli_batch.c)
 target_link_libraries(evtorque PRIVATE evapi Threads::Threads ev_flags)
+# The CLI takes nettle from its static archive too (one library fewer to map and relocate: 0.4 ms
+# a run); the daemon keeps the shared one, which GnuTLS (libmicrohttpd's) loads anyway.
+if(EV_DCONV_A)
+  find_library(EV_NETTLE_A NAMES libnettle.a HINTS ${NETTLE_LIBRARY_DIRS})
+  if(EV_NETTLE_A)
+    target_link_libraries(evtorque PRIVATE ${EV_NETTLE_A})
+  endif()
+endif()
 pkg_check_modules(MHD REQUIRED IMPORTED_TARGET libmicrohttpd)
 pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
 add_library(evsrv STATIC server/srv_http.c server/srv_routes.c server/srv_cache.c
