@@ -181,8 +181,12 @@ void api_spec_free(api_spec *s)
         return;
     api_axle *axles[] = {&s->front, &s->rear};
     for (size_t i = 0; i < 2; i++) {
-        free(axles[i]->drivetrain.motor.losses.values);
-        axles[i]->drivetrain.motor.losses.values = NULL;
+        api_losses *l = &axles[i]->drivetrain.motor.losses;
+        free(l->values);
+        free(l->speed_rpm.v);
+        free(l->torque_nm.v);
+        free(l->idle_loss_w);
+        l->values = l->speed_rpm.v = l->torque_nm.v = l->idle_loss_w = NULL;
     }
     free(s->cycle.time_s);
     free(s->cycle.speed_m_s);

@@ -47,9 +47,13 @@ typedef struct api_poly_list {
     api_poly_term t[API_POLY_TERMS_MAX];
 } api_poly_list;
 
+/* An axis of a loss or efficiency table: its n values (strictly increasing) in API_TABLE_AXIS_MAX
+ * owned places (api_spec_free), NULL where none is given. Kept apart from the spec: a spec
+ * holds a table rarely, and carried inline the axes were two thirds of its 18 KB, which every
+ * spec decoded writes (docs/performance.md). */
 typedef struct api_axis {
     size_t n;
-    double v[API_TABLE_AXIS_MAX]; /* strictly increasing */
+    double *v;
 } api_axis;
 
 typedef struct api_losses {
@@ -60,7 +64,7 @@ typedef struct api_losses {
     const cJSON *values_json, *idle_json; /* borrowed while decoding only */
     double *values;                       /* loss_w or efficiency; owned (api_spec_free) */
     bool has_idle;                        /* idle_loss_w given */
-    double idle_loss_w[API_TABLE_AXIS_MAX];
+    double *idle_loss_w; /* [speed_rpm.n], owned (api_spec_free); NULL: not given */
     /* physical: the parameters given directly instead of derived (mot_tech_param_name) */
     const cJSON *params_json; /* borrowed while decoding only */
     mot_given params;

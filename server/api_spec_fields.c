@@ -140,9 +140,12 @@ static int check_losses(void *dst, const char *path, cJSON *norm, api_error *err
         return -1;
     l->has_idle = l->idle_json != NULL;
     size_t n = 0;
-    if (l->has_idle &&
-        api_number_array(l->idle_json, api_path_join(ipath, sizeof ipath, path, "idle_loss_w"),
-                         l->speed_rpm.n, l->speed_rpm.n, 0.0, 1e7, false, l->idle_loss_w, &n, err))
+    api_path_join(ipath, sizeof ipath, path, "idle_loss_w");
+    if (l->has_idle && !l->idle_loss_w &&
+        !(l->idle_loss_w = malloc((l->speed_rpm.n ? l->speed_rpm.n : 1) * sizeof *l->idle_loss_w)))
+        return api_fail(err, API_E_OUT_OF_MEMORY, ipath, "out of memory for %s", ipath);
+    if (l->has_idle && api_number_array(l->idle_json, ipath, l->speed_rpm.n, l->speed_rpm.n, 0.0,
+                                        1e7, false, l->idle_loss_w, &n, err))
         return -1;
     l->values_json = l->idle_json = NULL;
     return 0;

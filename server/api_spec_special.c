@@ -114,6 +114,8 @@ static int dec_axis(const cJSON *item, void *m, const char *path, cJSON **norm, 
     api_axis *a = m;
     if (!item)
         return api_fail(err, API_E_MISSING, path, "%s is required", path);
+    if (!a->v && !(a->v = malloc(API_TABLE_AXIS_MAX * sizeof *a->v)))
+        return api_fail(err, API_E_OUT_OF_MEMORY, path, "out of memory for %s", path);
     if (api_number_array(item, path, 2, API_TABLE_AXIS_MAX, lo, hi, true, a->v, &a->n, err))
         return -1;
     *norm = numbers_json(a->v, a->n);
