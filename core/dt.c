@@ -52,6 +52,11 @@ dt_model *dt_model_create(const dt_spec *spec, ev_err *err)
     return d;
 }
 
+size_t dt_model_bytes(const dt_model *d)
+{
+    return d ? sizeof *d + mot_model_bytes(d->motor) : 0;
+}
+
 void dt_model_free(dt_model *d)
 {
     if (!d)

@@ -43,6 +43,8 @@ typedef struct dt_point {
 /* Ownership: returns a malloc'd model; free with dt_model_free(). NULL with err on bad input. */
 dt_model *dt_model_create(const dt_spec *spec, ev_err *err);
 void dt_model_free(dt_model *d); /* accepts NULL */
+/* The bytes a model holds, its motor's tables with it (mot_model_bytes). */
+size_t dt_model_bytes(const dt_model *d);
 
 const mot_model *dt_model_motor(const dt_model *d);
 const dt_spec *dt_model_spec(const dt_model *d);

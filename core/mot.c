@@ -527,6 +527,19 @@ void mot_model_free(mot_model *m)
     free(m);
 }
 
+size_t mot_model_bytes(const mot_model *m)
+{
+    if (!m)
+        return 0;
+    const size_t nodes = m->nw * m->nt, d = sizeof(double);
+    size_t b = sizeof *m + (m->w ? m->nw * d : 0) + (m->t ? m->nt * d : 0) +
+               (m->idle_loss ? m->nw * d : 0) + (m->idle ? m->nw * sizeof *m->idle : 0) +
+               (m->mech ? m->nw * d : 0);
+    b += (m->loss ? nodes * d : 0) + (m->fe ? nodes * d : 0) +
+         (m->drive ? nodes * MOT_DRIVE_N * d : 0);
+    return b;
+}
+
 const mot_physical *mot_model_physical(const mot_model *m)
 {
     return &m->phys;

@@ -143,6 +143,8 @@ typedef struct mot_model mot_model;
 mot_model *mot_model_create(const mot_spec *spec, ev_err *err);
 /* Accepts NULL. */
 void mot_model_free(mot_model *m);
+/* The bytes a model holds (its tables and itself): what a cache of models bounds. */
+size_t mot_model_bytes(const mot_model *m);
 
 /* Largest motoring torque at speed (>= 0), N·m: T_peak to base speed, P_peak / w above,
  * zero from w_max on; generating: the same times generating_scale (returned positive). */

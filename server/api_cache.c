@@ -17,6 +17,7 @@
 typedef struct dt_entry {
     char key[65];
     dt_model *dt; /* NULL while building */
+    size_t bytes; /* dt_model_bytes(dt) */
     int refs;     /* entries holding it */
     bool building;
     struct dt_entry *next;
@@ -36,6 +37,7 @@ struct api_cache {
     entry *head;          /* most recently used first */
     dt_entry *dts;        /* drivetrain models, most recently used first */
     size_t n, capacity;
+    size_t bytes, max_bytes; /* of the drivetrain models held; 0: no bound */
     long hits, misses, store_hits;
     api_cache_store store; /* load NULL: none */
 };
@@ -62,6 +64,13 @@ api_cache *api_cache_create(size_t capacity)
  * tables; the entries' own keep theirs alive). */
 #define DT_UNUSED_MAX 4
 
+static void dt_entry_free(api_cache *c, dt_entry *d)
+{
+    c->bytes -= d->bytes;
+    dt_model_free(d->dt);
+    free(d);
+}
+
 /* Free unused drivetrain models beyond DT_UNUSED_MAX, oldest first (called locked). */
 static void evict_dts(api_cache *c)
 {
@@ -70,12 +79,26 @@ static void evict_dts(api_cache *c)
         dt_entry *d = *p;
         if (d->refs == 0 && !d->building && k++ >= DT_UNUSED_MAX) {
             *p = d->next;
-            dt_model_free(d->dt);
-            free(d);
+            dt_entry_free(c, d);
         } else {
             p = &d->next;
         }
     }
+}
+
+/* The oldest unused drivetrain model freed; false when every one is held (called locked). */
+static bool evict_oldest_dt(api_cache *c)
+{
+    dt_entry **victim = NULL;
+    for (dt_entry **p = &c->dts; *p; p = &(*p)->next)
+        if ((*p)->refs == 0 && !(*p)->building)
+            victim = p;
+    if (!victim)
+        return false;
+    dt_entry *d = *victim;
+    *victim = d->next;
+    dt_entry_free(c, d);
+    return true;
 }
 
 /* api_dt_source.get: the model of the spec's axle from the cache, built once for all who ask at
@@ -116,6 +139,8 @@ static dt_model *dt_get(void *ctx, const api_spec *s, int axle, api_error *err)
         dt_model *built = api_dt_create(s, axle ? &s->rear : &s->front, paths[axle], err);
         pthread_mutex_lock(&c->lock);
         d->dt = built;
+        d->bytes = dt_model_bytes(built);
+        c->bytes += d->bytes;
         d->building = false;
         pthread_cond_broadcast(&c->done);
     }
@@ -166,15 +191,33 @@ void api_cache_free(api_cache *c)
     }
     for (dt_entry *d = c->dts, *next; d; d = next) {
         next = d->next;
-        dt_model_free(d->dt);
-        free(d);
+        dt_entry_free(c, d);
     }
     pthread_cond_destroy(&c->done);
     pthread_mutex_destroy(&c->lock);
     free(c);
 }
 
-/* Drop unused entries from the tail while the list is over capacity (called locked). */
+/* The least recently used entry no one holds dropped; false when every one is held (called
+ * locked). */
+static bool evict_oldest_entry(api_cache *c)
+{
+    entry **victim = NULL;
+    for (entry **p = &c->head; *p; p = &(*p)->next)
+        if ((*p)->refs == 0 && !(*p)->building)
+            victim = p;
+    if (!victim)
+        return false;
+    entry *e = *victim;
+    *victim = e->next;
+    c->n--;
+    entry_free(c, e);
+    return true;
+}
+
+/* Drop unused entries from the tail while the list is over capacity, then unused drivetrain
+ * models (oldest first) and unused entries while their models are over max_bytes (called
+ * locked). */
 static void evict(api_cache *c)
 {
     entry **p = &c->head;
@@ -188,7 +231,17 @@ static void evict(api_cache *c)
             p = &e->next;
         }
     }
+    while (c->max_bytes && c->bytes > c->max_bytes && (evict_oldest_dt(c) || evict_oldest_entry(c)))
+        ;
     evict_dts(c);
+}
+
+void api_cache_set_max_bytes(api_cache *c, size_t max_bytes)
+{
+    pthread_mutex_lock(&c->lock);
+    c->max_bytes = max_bytes;
+    evict(c);
+    pthread_mutex_unlock(&c->lock);
 }
 
 /* The entry of key, moved to the front, or a new one; NULL when out of memory (locked). */
@@ -297,7 +350,8 @@ void api_cache_release(api_cache *c, const api_models *m)
     pthread_mutex_unlock(&c->lock);
 }
 
-void api_cache_counts(api_cache *c, long *hits, long *misses, size_t *entries, long *store_hits)
+void api_cache_counts(api_cache *c, long *hits, long *misses, size_t *entries, long *store_hits,
+                      size_t *bytes)
 {
     pthread_mutex_lock(&c->lock);
     if (store_hits)
@@ -305,5 +359,7 @@ void api_cache_counts(api_cache *c, long *hits, long *misses, size_t *entries, l
     *hits = c->hits;
     *misses = c->misses;
     *entries = c->n;
+    if (bytes)
+        *bytes = c->bytes;
     pthread_mutex_unlock(&c->lock);
 }

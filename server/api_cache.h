@@ -45,7 +45,13 @@ int api_cache_get(api_cache *c, const api_spec *s, bool need_map, api_models *ou
 void api_cache_release(api_cache *c, const api_models *m);
 
 /* Hits (of them store_hits, may be NULL: the map read from the store, the models rebuilt),
- * misses (built) and entries held, for reports. */
-void api_cache_counts(api_cache *c, long *hits, long *misses, size_t *entries, long *store_hits);
+ * misses (built), entries held and the bytes of their drivetrain models (may be NULL), for
+ * reports. */
+void api_cache_counts(api_cache *c, long *hits, long *misses, size_t *entries, long *store_hits,
+                      size_t *bytes);
+
+/* Bound the drivetrain models the cache keeps to max_bytes (dt_model_bytes; 0: no bound, as
+ * created): beyond it, unused models and entries go, oldest first; models in use stay. */
+void api_cache_set_max_bytes(api_cache *c, size_t max_bytes);
 
 #endif

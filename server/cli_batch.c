@@ -26,6 +26,9 @@
 #include <unistd.h>
 
 #define CLI_BATCH_CACHE 32 /* drivetrain pairs whose built models a batch keeps */
+/* and at most this many bytes of their models (a PMSM's is 0.6 MB): a batch of new motors keeps
+ * a dozen, not 32 (each new page costs, docs/performance.md) */
+#define CLI_BATCH_CACHE_BYTES (8u << 20)
 /* bytes of --out written at once: a new page costs about 10 us on the first touch here
  * (docs/performance.md), so the buffer is a few pages that are used again, not a megabyte */
 #define OUT_BUFFER  (1 << 16)
@@ -569,6 +572,8 @@ int cli_batch(int argc, char **argv)
               "rolling_wh,aero_wh,wall_energy_wh,range_km,trace_miss_s,energy_balance_residual\n",
               b.out);
     b.cache = api_cache_create(CLI_BATCH_CACHE);
+    if (b.cache)
+        api_cache_set_max_bytes(b.cache, CLI_BATCH_CACHE_BYTES);
     if (!b.cache) {
         if (out_path)
             fclose(b.out);
@@ -600,7 +605,7 @@ int cli_batch(int argc, char **argv)
     const double el = now_s() - b.t_start;
     long hits, misses;
     size_t held;
-    api_cache_counts(b.cache, &hits, &misses, &held, NULL);
+    api_cache_counts(b.cache, &hits, &misses, &held, NULL, NULL);
     fprintf(stderr,
             "%sbatch: %zu specs, %zu ok, %zu failed in %.2f s (%.1f specs/s, %zu threads; "
             "models built %ld times, reused %ld)\n",

@@ -364,6 +364,6 @@ void srv_cache_release(srv_cache *c, const api_models *m)
 void srv_cache_counts(srv_cache *c, long *hits, long *misses, long *entries, long *db_hits)
 {
     size_t n = 0;
-    api_cache_counts(c->mem, hits, misses, &n, db_hits);
+    api_cache_counts(c->mem, hits, misses, &n, db_hits, NULL);
     *entries = (long)n;
 }

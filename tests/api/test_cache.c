@@ -86,7 +86,7 @@ static void a_store_behind_the_cache(const api_spec *a)
     c = api_cache_create_stored(4, &st); /* the next start */
     CHECK(api_cache_get(c, a, true, &m, &hit, &err) == 0 && hit && t.saves == 1 && m.map);
     api_cache_release(c, &m);
-    api_cache_counts(c, &hits, &misses, &n, &from_store);
+    api_cache_counts(c, &hits, &misses, &n, &from_store, NULL);
     CHECK(hits == 1 && misses == 0 && from_store == 1 && n == 1);
     api_cache_free(c);
     free(t.bytes);
@@ -255,8 +255,77 @@ static void remembered_keys_are_exact(void)
     CHECK(strcmp(a1, fresh) == 0);
 }
 
+/* A one-motor car with a PMSM of peak_kw: a drivetrain model of its own. */
+static void one_motor(double peak_kw, api_spec *s)
+{
+    char text[400];
+    snprintf(text, sizeof text,
+             "{\"preset\": \"quad-suv\", \"cycle\": \"sc03\", \"strategies\": [\"ED\"], "
+             "\"rear\": {\"layout\": \"none\"}, \"front\": {\"layout\": \"axle\", "
+             "\"drivetrain\": {\"preset\": \"pmsm-80kw\", \"motor\": {\"peak_power_w\": %.0f}}}}",
+             1000.0 * peak_kw);
+    CHECK(parse(text, s) == 0);
+}
+
+/* A bound on the bytes of the models kept: what no one holds goes, oldest first, once they are
+ * over it; what is held stays whatever it costs. A PMSM's model holds its 121 x 121 table of
+ * the loss, the inverter's three quantities and the iron loss (five doubles a node): at least
+ * 121 * 121 * 5 * 8 bytes, less than the seven a node it held before. */
+static void a_byte_bound_keeps_the_newest_models(void)
+{
+    api_spec s[3];
+    for (int k = 0; k < 3; k++)
+        one_motor(100.0 + 10.0 * k, &s[k]);
+    api_cache *c = api_cache_create(16);
+    api_models m[3];
+    api_error err;
+    bool hit;
+    long hits, misses;
+    size_t n, bytes;
+    CHECK(api_cache_get(c, &s[0], false, &m[0], &hit, &err) == 0 && !hit);
+    const size_t one = dt_model_bytes(m[0].alloc.dt[0]);
+    api_cache_counts(c, &hits, &misses, &n, NULL, &bytes);
+    CHECK(bytes == one && one >= 121 * 121 * 5 * 8 && one < 121 * 121 * 7 * 8);
+    api_cache_set_max_bytes(c, one + one / 2);
+    api_cache_release(c, &m[0]);
+    CHECK(api_cache_get(c, &s[1], false, &m[1], &hit, &err) == 0 && !hit);
+    api_cache_release(c, &m[1]);
+    api_cache_counts(c, &hits, &misses, &n, NULL, &bytes);
+    CHECK(n == 1 && bytes == dt_model_bytes(m[1].alloc.dt[0])); /* the first one went */
+    CHECK(api_cache_get(c, &s[1], false, &m[1], &hit, &err) == 0 && hit);
+    CHECK(api_cache_get(c, &s[0], false, &m[0], &hit, &err) == 0 && !hit); /* built again */
+    CHECK(api_cache_get(c, &s[2], false, &m[2], &hit, &err) == 0 && !hit);
+    api_cache_counts(c, &hits, &misses, &n, NULL, &bytes);
+    CHECK(n == 3 && bytes > 2 * one); /* all three held: over the bound, all kept */
+    for (int k = 0; k < 3; k++) {     /* and each still simulates as its own models would */
+        cJSON *with = api_simulate_with(&s[k], &m[k], &err), *own = api_simulate_run(&s[k], &err);
+        const cJSON *e1 = cJSON_GetObjectItem(
+            cJSON_GetObjectItem(cJSON_GetObjectItem(with, "results"), "ED"), "battery_energy_wh");
+        const cJSON *e2 = cJSON_GetObjectItem(
+            cJSON_GetObjectItem(cJSON_GetObjectItem(own, "results"), "ED"), "battery_energy_wh");
+        CHECK(e1 && e2 && e1->valuedouble == e2->valuedouble);
+        cJSON_Delete(with);
+        cJSON_Delete(own);
+    }
+    for (int k = 0; k < 3; k++)
+        api_cache_release(c, &m[k]);
+    api_cache_counts(c, &hits, &misses, &n, NULL, &bytes);
+    CHECK(n == 1 && bytes <= one + one / 2); /* released: back within the bound */
+    CHECK(api_cache_get(c, &s[2], false, &m[2], &hit, &err) == 0 && hit); /* the newest kept */
+    api_cache_release(c, &m[2]);
+    api_cache_set_max_bytes(c, 0); /* no bound: nothing more goes */
+    CHECK(api_cache_get(c, &s[0], false, &m[0], &hit, &err) == 0 && !hit);
+    api_cache_release(c, &m[0]);
+    api_cache_counts(c, &hits, &misses, &n, NULL, &bytes);
+    CHECK(n == 2 && bytes > one);
+    api_cache_free(c);
+    for (int k = 0; k < 3; k++)
+        api_spec_free(&s[k]);
+}
+
 int main(void)
 {
+    a_byte_bound_keeps_the_newest_models();
     remembered_keys_are_exact();
     {
         api_spec base;
@@ -338,7 +407,7 @@ int main(void)
     api_cache_release(c, &m);
     CHECK(api_cache_get(c, &other, false, &m, &hit, &err) == 0 && !hit); /* another drivetrain */
     api_cache_release(c, &m);
-    api_cache_counts(c, &hits, &misses, &n, NULL);
+    api_cache_counts(c, &hits, &misses, &n, NULL, NULL);
     CHECK(hits == 2 && misses == 3 && n == 2);
     /* eight threads, one cold entry: one build */
     api_cache *cold = api_cache_create(4);
@@ -352,7 +421,7 @@ int main(void)
         pthread_join(th[k], NULL);
         CHECK(args[k].rc == 0);
     }
-    api_cache_counts(cold, &hits, &misses, &n, NULL);
+    api_cache_counts(cold, &hits, &misses, &n, NULL, NULL);
     CHECK(misses == 1 && hits == 7 && n == 1);
     api_cache_free(cold);
     api_cache_free(c);
@@ -365,7 +434,7 @@ int main(void)
     CHECK(api_simulate_core(&heavier, sw, cached, &usable_cached, &err) == 0); /* udds: a hit */
     CHECK(cached[ALLOC_ED].terminal_j == alone[ALLOC_ED].terminal_j &&
           usable_cached == usable_alone);
-    api_cache_counts(sw, &hits, &misses, &n, NULL);
+    api_cache_counts(sw, &hits, &misses, &n, NULL, NULL);
     CHECK(hits == 1 && misses == 1 && n == 1);
     api_cache_free(sw);
     a_store_behind_the_cache(&a);
