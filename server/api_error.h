@@ -132,6 +132,10 @@ cJSON *api_json_checked(cJSON *built, api_error *err);
  * (api_json.c); NULL for NULL, no memory or an item cJSON cannot print. Ownership: malloc'd,
  * freed with free() or cJSON_free(). */
 char *api_json_print(const cJSON *item);
+/* The same with with's value printed in place of the node target (a member or element of
+ * item, its key kept), the tree itself untouched: a copy with one node changed, printed without
+ * being built. */
+char *api_json_print_with(const cJSON *item, const cJSON *target, const cJSON *with);
 /* A double's shortest round-trip text ("null" if not finite); returns its length. */
 size_t api_json_number(double d, char out[32]);
 /* An array of n numbers v (api_json_number each), or with cols > 0 an array of n / cols rows of

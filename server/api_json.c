@@ -19,6 +19,7 @@ typedef struct out_buf {
     char *s;
     size_t len, cap;
     bool failed;
+    const cJSON *target, *with; /* printed: with's value in target's place (api_json_print_with) */
 } out_buf;
 
 static void put(out_buf *b, const char *s, size_t n)
@@ -249,7 +250,7 @@ static void put_value(out_buf *b, const cJSON *v, int depth)
                 put_string(b, c->string ? c->string : "");
                 put(b, ":", 1);
             }
-            put_value(b, c, depth + 1);
+            put_value(b, c == b->target ? b->with : c, depth + 1);
         }
         put(b, obj ? "}" : "]", 1);
         break;
@@ -290,9 +291,14 @@ cJSON *api_json_numbers(const double *v, size_t n, size_t cols)
 
 char *api_json_print(const cJSON *item)
 {
+    return api_json_print_with(item, NULL, NULL);
+}
+
+char *api_json_print_with(const cJSON *item, const cJSON *target, const cJSON *with)
+{
     if (!item)
         return NULL;
-    out_buf b = {0};
+    out_buf b = {.target = target, .with = with};
     put_value(&b, item, 0);
     if (b.failed) {
         free(b.s);

@@ -13,6 +13,7 @@
 #include <pthread.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 int api_alloc_init(const api_spec *s, api_alloc *out, api_error *err)
@@ -372,6 +373,19 @@ cJSON *api_map_json(const api_spec *s, const api_alloc *models, const alloc_map 
 
 cJSON *api_spec_resolved(const api_spec *s, alloc_axle_id primary)
 {
+    /* its text as a raw node: the spec printed with the resolved axle in place, where a copy of
+     * the tree built, printed and freed with every answer was 3 % of a batch line's work */
+    const cJSON *pa = cJSON_GetObjectItemCaseSensitive(
+        cJSON_GetObjectItemCaseSensitive(s->normalized, "options"), "primary_axle");
+    if (pa && cJSON_IsString(pa)) {
+        const cJSON with = {.type = cJSON_String, .valuestring = (char *)api_axle_name(primary)};
+        char *text = api_json_print_with(s->normalized, pa, &with);
+        const bool printed = text != NULL;
+        cJSON *raw = printed ? cJSON_CreateRaw(text) : NULL; /* through the counted allocator */
+        free(text);
+        if (printed) /* else (no memory) the copy below, whose failure is counted */
+            return raw;
+    }
     cJSON *n = cJSON_Duplicate(s->normalized, 1);
     api_replace(cJSON_GetObjectItemCaseSensitive(n, "options"), "primary_axle",
                 cJSON_CreateString(api_axle_name(primary)));

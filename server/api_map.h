@@ -60,7 +60,8 @@ void api_dt_key(const api_spec *s, int axle, char key_out[65]);
 void api_alloc_options(const api_spec *s, alloc_vehicle *av);
 
 /* The normalised spec with options.primary_axle resolved ("auto" becomes the axle it chose),
- * so that the echo simulates the same car again. Ownership: a new cJSON. */
+ * so that the echo simulates the same car again: a raw node of its text (printed as it is by
+ * api_json_print). Ownership: a new cJSON. */
 cJSON *api_spec_resolved(const api_spec *s, alloc_axle_id primary);
 
 /* "front" or "rear". */

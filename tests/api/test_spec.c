@@ -507,7 +507,7 @@ static void an_answer_built_short_of_memory_is_refused(void)
     CHECK(whole != NULL);
     cJSON_Delete(whole);
     int refused = 0, failed = 0, whole_when_clean = 1;
-    for (unsigned long n = 1; n < 2000; n += 13) { /* the answer makes about 650 */
+    for (unsigned long n = 1; n < 2000; n += 5) { /* the answer makes about 210 */
         api_json_fail_nth(n);
         api_error e = {0};
         cJSON *out = api_json_checked(api_simulate_run(&s, &e), &e);
