@@ -374,7 +374,7 @@ cJSON *api_preset_get(const char *name, api_error *err)
     if (dst && p->kind == API_KIND_VEHICLE)
         api_spec_free(&dst->spec);
     else if (dst && p->kind == API_KIND_DRIVETRAIN)
-        free(dst->dt.motor.losses.values);
+        api_losses_free(&dst->dt.motor.losses);
     free(dst);
     cJSON_Delete(doc);
     return rc == 0 ? norm : NULL;

@@ -175,19 +175,21 @@ cJSON *api_json_parse(const char *text, size_t len, api_error *err)
     return NULL;
 }
 
+void api_losses_free(api_losses *l)
+{
+    free(l->values);
+    free(l->speed_rpm.v);
+    free(l->torque_nm.v);
+    free(l->idle_loss_w);
+    l->values = l->speed_rpm.v = l->torque_nm.v = l->idle_loss_w = NULL;
+}
+
 void api_spec_free(api_spec *s)
 {
     if (!s)
         return;
-    api_axle *axles[] = {&s->front, &s->rear};
-    for (size_t i = 0; i < 2; i++) {
-        api_losses *l = &axles[i]->drivetrain.motor.losses;
-        free(l->values);
-        free(l->speed_rpm.v);
-        free(l->torque_nm.v);
-        free(l->idle_loss_w);
-        l->values = l->speed_rpm.v = l->torque_nm.v = l->idle_loss_w = NULL;
-    }
+    api_losses_free(&s->front.drivetrain.motor.losses);
+    api_losses_free(&s->rear.drivetrain.motor.losses);
     free(s->cycle.time_s);
     free(s->cycle.speed_m_s);
     free(s->cycle.grade_rad);

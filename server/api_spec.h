@@ -186,6 +186,9 @@ int api_spec_decode(const cJSON *doc, api_spec *out, api_error *err);
 
 /* Release what an api_spec owns; accepts a zeroed or already freed spec. */
 void api_spec_free(api_spec *s);
+/* Release what a motor's losses own (a table's values, axes and idle losses; api_spec_free's
+ * part of each axle, for a drivetrain decoded alone). */
+void api_losses_free(api_losses *l);
 
 /* Parse JSON text with a 400 error that gives line and column. Ownership: new cJSON. */
 cJSON *api_json_parse(const char *text, size_t len, api_error *err);
