@@ -610,8 +610,10 @@ void mot_row_at(const mot_model *m, double speed_rad_s, mot_row *out)
 }
 
 /* mot_eval on a row, with the loss split into its parts when split (else they stay 0). */
-static ev_status eval_row(const mot_model *m, const mot_row *row, double torque_nm, bool split,
-                          mot_point *out, ev_err *err)
+static inline __attribute__((always_inline)) ev_status eval_row(const mot_model *m,
+                                                                const mot_row *row,
+                                                                double torque_nm, bool split,
+                                                                mot_point *out, ev_err *err)
 {
     const double w = row->w, t = torque_nm;
     const double tol = 1e-9 * m->spec.ratings.peak_torque_nm;
