@@ -361,9 +361,10 @@ void srv_cache_release(srv_cache *c, const api_models *m)
     api_cache_release(c->mem, m);
 }
 
-void srv_cache_counts(srv_cache *c, long *hits, long *misses, long *entries, long *db_hits)
+void srv_cache_counts(srv_cache *c, long *hits, long *misses, long *entries, long *db_hits,
+                      size_t *model_bytes)
 {
     size_t n = 0;
-    api_cache_counts(c->mem, hits, misses, &n, db_hits, NULL);
+    api_cache_counts(c->mem, hits, misses, &n, db_hits, model_bytes);
     *entries = (long)n;
 }

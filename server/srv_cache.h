@@ -43,7 +43,8 @@ void srv_cache_release(srv_cache *c, const api_models *m);
 /* Counters for /metrics. */
 /* Lookups so far: hits (of them db_hits, may be NULL: the map read from SQLite, the models
  * rebuilt), misses (everything built), and the entries held in memory. */
-void srv_cache_counts(srv_cache *c, long *hits, long *misses, long *entries, long *db_hits);
+void srv_cache_counts(srv_cache *c, long *hits, long *misses, long *entries, long *db_hits,
+                      size_t *model_bytes);
 
 /* The daemon's SQLite handle for jobs (shares the cache's connection and its lock), or NULL. */
 struct sqlite3;

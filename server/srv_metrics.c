@@ -68,7 +68,8 @@ char *srv_metrics_text(srv_server *s)
     size_t n_routes;
     const srv_route *routes = srv_routes(&n_routes);
     long hits, misses, entries, db_hits;
-    srv_cache_counts(s->cache, &hits, &misses, &entries, &db_hits);
+    size_t model_bytes = 0;
+    srv_cache_counts(s->cache, &hits, &misses, &entries, &db_hits, &model_bytes);
     long job_counts[SRV_JOB_STATES];
     const size_t n_states = srv_jobs_counts(s, job_counts) ? SRV_JOB_STATES : 0;
     srv_metrics *m = &s->metrics;
@@ -135,9 +136,12 @@ char *srv_metrics_text(srv_server *s)
         "# HELP evtorque_cache_entries Models held in memory.\n# TYPE evtorque_cache_entries "
         "gauge\n"
         "evtorque_cache_entries %ld\n"
+        "# HELP evtorque_cache_model_bytes Bytes of the drivetrain models held in memory.\n"
+        "# TYPE evtorque_cache_model_bytes gauge\nevtorque_cache_model_bytes %zu\n"
         "# HELP evtorque_cache_persistent 1 if the SQLite cache is in use.\n"
         "# TYPE evtorque_cache_persistent gauge\nevtorque_cache_persistent %d\n",
-        hits - db_hits, db_hits, misses, entries, srv_cache_persistent(s->cache) ? 1 : 0);
+        hits - db_hits, db_hits, misses, entries, model_bytes,
+        srv_cache_persistent(s->cache) ? 1 : 0);
     put(&b, "# HELP evtorque_jobs Stored jobs by state.\n# TYPE evtorque_jobs gauge\n");
     for (size_t i = 0; i < n_states; i++)
         put(&b, "evtorque_jobs{state=\"%s\"} %ld\n", srv_job_states[i], job_counts[i]);

@@ -103,6 +103,7 @@ def test_endpoints():
     check(st == 200 and "/api/v1/simulate" in body["paths"] and "post" in body["paths"]["/api/v1/simulate"], "openapi")
     st, ct, raw = d.get("/metrics")
     check(st == 200 and ct.startswith("text/plain") and b"evtorque_requests_total" in raw, "metrics")
+    check(b"evtorque_cache_model_bytes 0\n" in raw, "metrics: no model built yet")
     st, ct, raw = d.get("/")
     check(st == 200 and ct.startswith("text/html") and b"evtorque" in raw, "dashboard index")
     st, ct, raw = d.get("/style.css")
@@ -135,6 +136,11 @@ def test_map_cache():
     check(m1["traction"] == m2["traction"] and m1["key"] == m2["key"], "a hit serves identical content")
     st, m3 = d.json("POST", "/api/v1/maps", {"preset": "quad-suv", "options": {"front_ratio_min": 0.3}})
     check(m3["key"] != m1["key"], "another spec, another key")
+    # the models built for them are held: a physical PMSM's table alone is 121 x 121 nodes of five
+    # doubles (docs/drivetrain.md)
+    raw = d.get("/metrics")[2].decode()
+    held = [int(l.split()[1]) for l in raw.splitlines() if l.startswith("evtorque_cache_model_bytes ")]
+    check(len(held) == 1 and held[0] >= 121 * 121 * 5 * 8, "metrics: the models' bytes %s" % held)
     shared.update(spec_a=spec_a, m1=m1)
 
 
