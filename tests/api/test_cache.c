@@ -255,6 +255,22 @@ static void remembered_keys_are_exact(void)
     CHECK(strcmp(a1, fresh) == 0);
 }
 
+/* Whether s simulates through the models m exactly as through models of its own (ED's battery
+ * energy, bit for bit). */
+static bool same_as_own_models(const api_spec *s, const api_models *m)
+{
+    api_error err;
+    cJSON *with = api_simulate_with(s, m, &err), *own = api_simulate_run(s, &err);
+    const cJSON *e1 = cJSON_GetObjectItem(
+        cJSON_GetObjectItem(cJSON_GetObjectItem(with, "results"), "ED"), "battery_energy_wh");
+    const cJSON *e2 = cJSON_GetObjectItem(
+        cJSON_GetObjectItem(cJSON_GetObjectItem(own, "results"), "ED"), "battery_energy_wh");
+    const bool same = e1 && e2 && e1->valuedouble == e2->valuedouble;
+    cJSON_Delete(with);
+    cJSON_Delete(own);
+    return same;
+}
+
 /* A one-motor car with a PMSM of peak_kw: a drivetrain model of its own. */
 static void one_motor(double peak_kw, api_spec *s)
 {
@@ -297,16 +313,8 @@ static void a_byte_bound_keeps_the_newest_models(void)
     CHECK(api_cache_get(c, &s[2], false, &m[2], &hit, &err) == 0 && !hit);
     api_cache_counts(c, &hits, &misses, &n, NULL, &bytes);
     CHECK(n == 3 && bytes > 2 * one); /* all three held: over the bound, all kept */
-    for (int k = 0; k < 3; k++) {     /* and each still simulates as its own models would */
-        cJSON *with = api_simulate_with(&s[k], &m[k], &err), *own = api_simulate_run(&s[k], &err);
-        const cJSON *e1 = cJSON_GetObjectItem(
-            cJSON_GetObjectItem(cJSON_GetObjectItem(with, "results"), "ED"), "battery_energy_wh");
-        const cJSON *e2 = cJSON_GetObjectItem(
-            cJSON_GetObjectItem(cJSON_GetObjectItem(own, "results"), "ED"), "battery_energy_wh");
-        CHECK(e1 && e2 && e1->valuedouble == e2->valuedouble);
-        cJSON_Delete(with);
-        cJSON_Delete(own);
-    }
+    for (int k = 0; k < 3; k++)       /* and each still simulates as its own models would */
+        CHECK(same_as_own_models(&s[k], &m[k]));
     for (int k = 0; k < 3; k++)
         api_cache_release(c, &m[k]);
     api_cache_counts(c, &hits, &misses, &n, NULL, &bytes);
@@ -392,14 +400,7 @@ int main(void)
     api_cache_release(c, &m);
     CHECK(api_cache_get(c, &heavier, false, &m, &hit, &err) == 0 && hit); /* mass: not read */
     /* the shared models simulate the heavier car exactly as its own models would */
-    cJSON *shared = api_simulate_with(&heavier, &m, &err), *own = api_simulate_run(&heavier, &err);
-    const cJSON *e1 = cJSON_GetObjectItem(
-        cJSON_GetObjectItem(cJSON_GetObjectItem(shared, "results"), "ED"), "battery_energy_wh");
-    const cJSON *e2 = cJSON_GetObjectItem(
-        cJSON_GetObjectItem(cJSON_GetObjectItem(own, "results"), "ED"), "battery_energy_wh");
-    CHECK(e1 && e2 && e1->valuedouble == e2->valuedouble);
-    cJSON_Delete(shared);
-    cJSON_Delete(own);
+    CHECK(same_as_own_models(&heavier, &m));
     api_cache_release(c, &m);
     CHECK(api_cache_get(c, &a, true, &m, &hit, &err) == 0 && !hit && m.map != NULL); /* the map */
     api_cache_release(c, &m);
