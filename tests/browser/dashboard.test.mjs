@@ -238,6 +238,8 @@ try {
 } finally {
   await browser.close();
   daemon.kill("SIGTERM");
+  await new Promise((resolve) => (daemon.exitCode !== null ? resolve() : daemon.once("exit", resolve)));
+  fs.rmSync(tmp, { recursive: true, force: true }); /* its database, nothing left behind */
 }
 console.log(`${passed} passed, ${failed} failed`);
 process.exit(failed ? 1 : 0);
