@@ -31,8 +31,9 @@
 #define CLI_BATCH_CACHE_BYTES (8u << 20)
 /* bytes of --out written at once: a new page costs about 10 us on the first touch here
  * (docs/performance.md), so the buffer is a few pages that are used again, not a megabyte */
-#define OUT_BUFFER  (1 << 16)
-#define WRITE_EVERY 32 /* items done between the writer's wake-ups */
+#define OUT_BUFFER      (1 << 16)
+#define WRITE_EVERY     32 /* items done between the writer's wake-ups */
+#define GROUP_BUILT_MAX 4  /* models built for a group's part (run_group) */
 
 typedef struct batch_item {
     char *source; /* file name or "line N" */
@@ -148,8 +149,10 @@ typedef struct item_run {
     char name[128];
 } item_run;
 
-static void item_prepare(batch *b, const batch_item *it, item_run *r)
+/* *built: its models had to be built (not found in the cache). */
+static void item_prepare(batch *b, const batch_item *it, item_run *r, bool *built)
 {
+    bool hit = true;
     r->err = (api_error){0};
     r->result = NULL;
     r->name[0] = '\0';
@@ -161,7 +164,8 @@ static void item_prepare(batch *b, const batch_item *it, item_run *r)
         cJSON_GetStringValue(cJSON_GetObjectItemCaseSensitive(r->spec.normalized, "name"));
     snprintf(r->name, sizeof r->name, "%s", nm ? nm : "");
     r->modelled =
-        api_cache_get(b->cache, &r->spec, api_spec_needs_map(&r->spec), &r->m, NULL, &r->err) == 0;
+        api_cache_get(b->cache, &r->spec, api_spec_needs_map(&r->spec), &r->m, &hit, &r->err) == 0;
+    *built = r->modelled && !hit;
 }
 
 /* The item's answer (r->result, or the error r->err) written out, its spec and models let go,
@@ -214,19 +218,16 @@ static void take_answer(void *ctx, size_t i, cJSON *answer)
     item_finish(g->b, &g->b->items[g->i0 + i], &g->r[i]);
 }
 
-/* Group g: b->group (up to API_SIM_GROUP_MAX) consecutive items, simulated together where they
- * can be (api_simulate_each: the same answers, their steps overlapped), else one by one; each
- * answer finished as soon as it is built, so that one answer's tree is alive at a time. */
-static void run_group(batch *b, size_t g)
+/* Items i0 .. i0 + n - 1 (n <= API_SIM_GROUP_MAX) simulated together where they can be
+ * (api_simulate_each: the same answers, their steps overlapped), else one by one; each answer
+ * finished as soon as it is built, so that one answer's tree is alive at a time. Their specs
+ * and models were prepared in r. */
+static void run_items(batch *b, size_t i0, size_t n, item_run *r)
 {
-    const size_t i0 = g * b->group;
-    const size_t n = b->n - i0 < b->group ? b->n - i0 : b->group;
-    item_run r[API_SIM_GROUP_MAX];
     const api_spec *s[API_SIM_GROUP_MAX] = {0};
     const api_models *m[API_SIM_GROUP_MAX] = {0};
     api_error err[API_SIM_GROUP_MAX];
     for (size_t i = 0; i < n; i++) {
-        item_prepare(b, &b->items[i0 + i], &r[i]);
         s[i] = r[i].modelled ? &r[i].spec : NULL;
         m[i] = &r[i].m;
         err[i] = r[i].err;
@@ -236,6 +237,28 @@ static void run_group(batch *b, size_t g)
             item_finish(b, &b->items[i0 + i], &r[i]);
     group_items gi = {b, i0, r, err};
     api_simulate_each(s, m, n, err, take_answer, &gi);
+}
+
+/* Group g: b->group (up to API_SIM_GROUP_MAX) consecutive items, run together (run_items) in
+ * parts that hold at most GROUP_BUILT_MAX models built for them: specs that each bring a new
+ * motor keep a few tables alive at a time, not sixteen (each new page costs, docs/performance.md);
+ * specs whose models the cache has run sixteen together. */
+static void run_group(batch *b, size_t g)
+{
+    const size_t i0 = g * b->group;
+    const size_t n = b->n - i0 < b->group ? b->n - i0 : b->group;
+    item_run r[API_SIM_GROUP_MAX];
+    for (size_t start = 0; start < n;) {
+        size_t end = start, built = 0;
+        while (end < n && built < GROUP_BUILT_MAX) {
+            bool new_models = false;
+            item_prepare(b, &b->items[i0 + end], &r[end], &new_models);
+            built += new_models;
+            end++;
+        }
+        run_items(b, i0 + start, end - start, r + start);
+        start = end;
+    }
 }
 
 static void run_group_cb(void *ctx, size_t g)

@@ -839,3 +839,30 @@ def test_batch_input_lines_however_they_end():
     for l in got:
         l.pop("index"), l.pop("source")
     check(r.returncode == 0 and got == want * 2, "the same from standard input")
+
+
+# a group of specs that each bring new models runs in parts (a few models built at a time): every
+# line is still the spec's alone, in input order, the cached ones among them too
+def test_batch_of_new_models_equals_each_spec_alone():
+    d = tempfile.mkdtemp()
+    specs = []
+    for i in range(9):
+        poly = {"motor": {"losses": {"model": "polynomial", "terms": [[0, 0, 100 + 10 * (i % 6)], [1, 0, 0.1], [0, 2, 0.02]]}}}
+        specs.append({"preset": "quad-suv", "cycle": "sc03", "strategies": ["ED", "SA"],
+                      "vehicle": {"mass_kg": 2000 + 7 * i}, "front": {"drivetrain": poly}})
+    jl = os.path.join(d, "in.jsonl")
+    with open(jl, "w") as f:
+        for sp in specs:
+            f.write(json.dumps(sp) + "\n")
+    alone = []
+    for i, sp in enumerate(specs):
+        one = os.path.join(d, "one%d.jsonl" % i)
+        with open(one, "w") as f:
+            f.write(json.dumps(sp) + "\n")
+        alone += batch_lines(one, "1", d)
+    for jobs in ("1", "2"):
+        got = batch_lines(jl, jobs, d)
+        same = [i for i in range(9) if i < len(got) and got[i] == alone[i]]
+        check(same == list(range(9)), "--jobs %s: every line is the spec's alone (equal: %s)" % (jobs, same))
+    keys = [l["maps"]["key"] for l in alone]
+    check(len(set(keys)) == 6 and keys[6:] == keys[:3], "six motors, the last three again: %s" % keys)
