@@ -6,7 +6,6 @@
  * terminal, a one-line summary otherwise.
  * Thread-safety: the worker threads share only the job table, guarded by its mutex.
  */
-#define _DEFAULT_SOURCE /* MAP_POPULATE */
 #include "api_cache.h"
 #include "api_sim.h"
 #include "api_spec.h"
@@ -15,12 +14,10 @@
 
 #include <dirent.h>
 #include <errno.h>
-#include <fcntl.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
@@ -50,10 +47,7 @@ typedef struct batch {
     pthread_mutex_t lock; /* guards every field below */
     pthread_cond_t progress;
     batch_item *items;
-    char *input; /* a JSONL input as read (input_mapped: mapped, input_len bytes): its lines are
-                  * the items' texts */
-    size_t input_len;
-    bool input_mapped;
+    char *input; /* a JSONL input as read: its lines are the items' texts */
     size_t n, n_done, n_written, n_failed;
     bool csv;
     FILE *out;
@@ -366,25 +360,6 @@ static char *slurp(const char *path, size_t *len)
     return buf;
 }
 
-/* A regular, non-empty file mapped read-only (*len bytes), or NULL: the page cache's pages
- * themselves, mapped in advance, instead of a copy in new pages. */
-static char *map_file(const char *path, size_t *len)
-{
-    const int fd = open(path, O_RDONLY);
-    if (fd < 0)
-        return NULL;
-    struct stat st;
-    void *p = MAP_FAILED;
-    if (!fstat(fd, &st) && S_ISREG(st.st_mode) && st.st_size > 0 &&
-        (unsigned long long)st.st_size < (256ull << 20))
-        p = mmap(NULL, (size_t)st.st_size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
-    close(fd);
-    if (p == MAP_FAILED)
-        return NULL;
-    *len = (size_t)st.st_size;
-    return p;
-}
-
 static int compare_names(const void *a, const void *b)
 {
     return strcmp(*(char *const *)a, *(char *const *)b);
@@ -423,15 +398,13 @@ static int load_items(batch *b, const char *path)
         free(names);
         return rc;
     }
+    /* read whole, not mapped: a file rewritten while the batch runs must not take its lines away
+     * (a mapping's pages past a truncation fault) */
     size_t len = 0;
-    char *text = map_file(path, &len);
-    b->input_mapped = text != NULL;
-    if (!text)
-        text = slurp(path, &len); /* a pipe, or an empty file */
+    char *text = slurp(path, &len);
     if (!text)
         return -1;
     b->input = text; /* the lines are borrowed from it until free_items */
-    b->input_len = len;
     size_t line_no = 1;
     for (char *p = text; p < text + len; line_no++) {
         char *end = memchr(p, '\n', (size_t)(text + len - p));
@@ -505,10 +478,7 @@ static void free_items(batch *b)
         free(b->items[i].output);
     }
     free(b->items);
-    if (b->input_mapped)
-        munmap(b->input, b->input_len);
-    else
-        free(b->input);
+    free(b->input);
 }
 
 /* Keep items index % n == i only (0-based shard i of n). */

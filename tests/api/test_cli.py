@@ -814,7 +814,7 @@ def test_a_full_output_fails_loudly():
         check(r.returncode == 1, "simulate to a full disk exits 1")
 
 
-# a JSONL input read as it lies in the file (mapped, its lines not copied): the last line without
+# a JSONL input read whole, its lines not copied (not NUL-terminated): the last line without
 # a newline, blank lines of spaces, tabs and CRs skipped however they end (one ending exactly at
 # the end of a 4096-byte page, with nothing after it), a CRLF file, and the same specs from a pipe
 def test_batch_input_lines_however_they_end():
