@@ -536,8 +536,10 @@ static bool same_cycle(const cyc_trace *a, const cyc_trace *b)
  * owned by the taker. */
 typedef void (*group_take)(void *ctx, size_t g, cJSON *answer);
 
-/* api_simulate_group with each answer handed to take(ctx, g, answer) as soon as it is built
- * (the next one is built after it: one answer's tree alive at a time). */
+/* Up to API_SIM_GROUP_MAX specs with their strategies stepped together (api_simulate_some's
+ * rules), each answer handed to take(ctx, g, answer) as soon as it is built (the next one is
+ * built after it: one answer's tree alive at a time): 0 when at least two were stepped
+ * together, -1 with nothing taken when fewer can be or the run fails. */
 static int group_run(const api_spec *const *s, const api_models *const *m, size_t n,
                      group_take take, void *ctx)
 {
@@ -590,17 +592,6 @@ static int group_run(const api_spec *const *s, const api_models *const *m, size_
 static void take_into(void *ctx, size_t g, cJSON *answer)
 {
     ((cJSON **)ctx)[g] = answer;
-}
-
-int api_simulate_group(const api_spec *const *s, const api_models *const *m, size_t n, cJSON **out)
-{
-    for (size_t i = 0; i < n; i++)
-        out[i] = NULL;
-    const int rc = group_run(s, m, n, take_into, out);
-    if (rc)
-        for (size_t i = 0; i < n; i++) /* -1: nothing in out */
-            cJSON_Delete(out[i]), out[i] = NULL;
-    return rc;
 }
 
 /* A group's answers into api_simulate_each's taker: answer g is spec base + at[g]'s, kept only

@@ -22,20 +22,16 @@ cJSON *api_simulate_run(const api_spec *s, api_error *err);
  * shared read-only by any number of threads); m->map may be NULL if no strategy needs it. */
 cJSON *api_simulate_with(const api_spec *s, const api_models *m, api_error *err);
 
-/* Up to API_SIM_GROUP_MAX specs simulated with their strategies stepped together (sim_run_group:
- * their steps overlap in the processor, and cars with the same drivetrains share each step's
- * drivetrain rows), out[i] the answer api_simulate_with(s[i], m[i]) gives, or NULL for a spec
- * that cannot be stepped with the others (traces, the forward model, a cycle other than the
- * first such spec's, strategies beyond SIM_STRATEGIES_MAX in all, a setup that fails): 0 when
- * at least two were stepped together; -1 with nothing in out when fewer can be or the run
- * fails. api_simulate_with then gives each spec left its own answer or error. */
+/* The most specs stepped together in one group (below). */
 #define API_SIM_GROUP_MAX SIM_STRATEGIES_MAX
-int api_simulate_group(const api_spec *const *s, const api_models *const *m, size_t n, cJSON **out);
 
-/* The answers of n specs (s[i] NULL: none, out[i] NULL) with their models: stepped together
- * where api_simulate_group can, in groups of consecutive specs whose strategies number at most
- * SIM_STRATEGIES_MAX in all, the rest and any that fails each alone (api_simulate_with: out[i],
- * or NULL with err[i]). The same answers either way. */
+/* The answers of n specs (s[i] NULL: none, out[i] NULL) with their models: in groups of
+ * consecutive specs whose strategies number at most SIM_STRATEGIES_MAX in all, those that can be
+ * stepped together are (sim_run_group: their steps overlap in the processor, and cars with the
+ * same drivetrains share each step's drivetrain rows); a spec that cannot (traces, the forward
+ * model, another cycle than the group's first, a setup that fails), a group of fewer than two,
+ * and any answer whose building ran out of memory are run alone (api_simulate_with: out[i], or
+ * NULL with err[i]). The same answers either way. */
 void api_simulate_some(const api_spec *const *s, const api_models *const *m, size_t n, cJSON **out,
                        api_error *err);
 

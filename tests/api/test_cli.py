@@ -479,7 +479,7 @@ def batch_lines(path, jobs, d):
     return out
 
 
-# a batch steps consecutive specs of one cycle together (api_simulate_group); every line is what
+# a batch steps consecutive specs of one cycle together (api_simulate_each); every line is what
 # the spec gives alone, whatever its neighbours: other masses, two strategies, a bad spec, traces,
 # the forward model, another cycle, a spec's own cycle with the same samples, --jobs 1 and 2
 def test_batch_lines_equal_each_spec_alone():
