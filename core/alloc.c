@@ -135,8 +135,9 @@ static inline ev_status wheel_loss(const alloc_axle *a, const dt_row *row, doubl
         return EV_OK;
     }
     const double k = a->shared ? 2.0 : 1.0, per = a->shared ? 0.5 : 1.0; /* per = 1 / k exactly */
-    dt_point p;
-    const ev_status st = dt_eval_row(row, k * tau, tau == 0.0 ? DT_IDLE : DT_ACTIVE, dc_v, &p, err);
+    dt_loss p;
+    const ev_status st =
+        dt_eval_row_loss(row, k * tau, tau == 0.0 ? DT_IDLE : DT_ACTIVE, dc_v, &p, err);
     if (st != EV_OK)
         return st;
     *out = (wheel_eval){p.loss_w * per, p.power_elec_w * per, p.motor_w * per, p.inverter_w * per,

@@ -302,3 +302,57 @@ ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, d
     out->power_elec_w = dc.power_elec_w;
     return EV_OK;
 }
+
+ev_status dt_eval_row_loss(const dt_row *row, double wheel_torque_nm, dt_mode mode,
+                           double dc_voltage_v, dt_loss *out, ev_err *err)
+{
+    const dt_model *d = row->d;
+    if (mode == DT_IDLE) {
+        dt_point p;
+        const ev_status st = dt_eval_row(row, wheel_torque_nm, mode, dc_voltage_v, &p, err);
+        if (st == EV_OK)
+            *out = (dt_loss){p.power_elec_w, p.loss_w, p.motor_w, p.inverter_w, p.gearbox_w};
+        return st;
+    }
+    /* motor_part's and dc_part's arithmetic, in their order */
+    const double speed_m_s = row->speed_m_s;
+    const double tol = 1e-9 * (1.0 + fabs(wheel_torque_nm));
+    if (!(speed_m_s >= 0.0 && speed_m_s <= dt_speed_max_m_s(d) * (1.0 + 1e-12)) ||
+        wheel_torque_nm > row->wheel_max_nm + tol || -wheel_torque_nm > row->wheel_min_nm + tol) {
+        dt_point p; /* its error */
+        return motor_part(row, wheel_torque_nm, mode, &p, err);
+    }
+    double t_m, gearbox_w;
+    gbx_input_torque(&d->spec.gearbox, wheel_torque_nm, row->wheel_speed_rad_s, &t_m, &gearbox_w);
+    const double tm_max = row->motor.t_max;
+    const double tm_min = d->spec.motor.ratings.generating_scale * tm_max;
+    if (t_m > tm_max && tm_max > 0.0)
+        t_m = tm_max;
+    if (t_m < -tm_min)
+        t_m = -tm_min;
+    mot_drive md;
+    ev_status st = mot_eval_row_drive(d->motor, &row->motor, t_m, &md, err);
+    if (st != EV_OK)
+        return st;
+    double inverter_w = 0.0;
+    if (md.inverter_active) {
+        inv_prepared q;
+        st = inv_prepare(&d->spec.inverter, md.current_peak_a,
+                         ev_fmax(ev_fmin(md.power_factor, 1.0), -1.0),
+                         t_m * row->motor.w + md.loss_w, &q, err);
+        if (st != EV_OK)
+            return st;
+        const double v_model = d->spec.motor.dc_voltage_v;
+        const double v = dc_voltage_v > 0.0 ? dc_voltage_v : v_model;
+        st = inv_prepared_loss(&q, ev_fmin(md.modulation_index * (v_model / v), 1.2), v,
+                               &inverter_w, err);
+        if (st != EV_OK)
+            return st;
+    }
+    out->motor_w = md.loss_w;
+    out->gearbox_w = gearbox_w;
+    out->inverter_w = inverter_w;
+    out->loss_w = md.loss_w + inverter_w + gearbox_w;
+    out->power_elec_w = wheel_torque_nm * row->wheel_speed_rad_s + out->loss_w;
+    return EV_OK;
+}

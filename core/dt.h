@@ -87,6 +87,15 @@ typedef struct dt_dc {
     double inverter_w, loss_w, power_elec_w;
 } dt_dc;
 
+/* What a loss's caller reads of dt_eval_row's point (the sums and the three losses), the same
+ * bits, without the operating point's other fields. */
+typedef struct dt_loss {
+    double power_elec_w, loss_w, motor_w, inverter_w, gearbox_w;
+} dt_loss;
+
+ev_status dt_eval_row_loss(const dt_row *row, double wheel_torque_nm, dt_mode mode,
+                           double dc_voltage_v, dt_loss *out, ev_err *err);
+
 ev_status dt_eval_row_motor(const dt_row *row, double wheel_torque_nm, dt_mode mode, dt_point *out,
                             ev_err *err);
 ev_status dt_eval_row_dc(const dt_row *row, double wheel_torque_nm, dt_mode mode,

@@ -682,6 +682,36 @@ ev_status mot_eval_row(const mot_model *m, const mot_row *row, double torque_nm,
     return eval_row(m, row, torque_nm, false, out, err);
 }
 
+ev_status mot_eval_row_drive(const mot_model *m, const mot_row *row, double torque_nm,
+                             mot_drive *out, ev_err *err)
+{
+    if (m->spec.kind == MOT_LOSS_PHYSICAL && m->ops->tabulated) { /* eval_row's path for it */
+        const double w = row->w, t = torque_nm;
+        const double tol = 1e-9 * m->spec.ratings.peak_torque_nm;
+        size_t j;
+        double v;
+        if (!(w >= 0.0 && w <= m->spec.ratings.max_speed_rad_s) ||
+            !(t <= row->t_max + tol && t >= -row->t_min - tol) || !row->in_table ||
+            !locate_torque(m, t + row->t_shift, &j, &v))
+            return eval_row(m, row, torque_nm, false, &(mot_point){0}, err); /* its error */
+        double q[MOT_DRIVE_N];
+        bilinear_drive(m->drive, m->nt, row->i, j, row->u, v, q);
+        const bool sq = m->ops->drive_from_squares;
+        out->loss_w = q[0];
+        out->current_peak_a = sq ? sqrt(ev_fmax(q[1], 0.0)) : q[1];
+        out->modulation_index = sq ? sqrt(ev_fmax(q[2], 0.0)) : q[2];
+        out->power_factor = ev_fmax(ev_fmin(q[3], 1.0), -1.0);
+        out->inverter_active = true;
+        return EV_OK;
+    }
+    mot_point p;
+    const ev_status st = eval_row(m, row, torque_nm, false, &p, err);
+    if (st == EV_OK)
+        *out = (mot_drive){p.loss_w, p.current_peak_a, p.modulation_index, p.power_factor,
+                           p.inverter_active};
+    return st;
+}
+
 ev_status mot_eval(const mot_model *m, double speed_rad_s, double torque_nm, mot_point *out,
                    ev_err *err)
 {

@@ -176,6 +176,15 @@ typedef struct mot_row {
 void mot_row_at(const mot_model *m, double speed_rad_s, mot_row *out);
 ev_status mot_eval_row(const mot_model *m, const mot_row *row, double torque_nm, mot_point *out,
                        ev_err *err);
+/* What a drivetrain's loss reads of mot_eval_row's point, the same bits: the loss and the
+ * inverter's inputs, without the loss's split and the feasibility flag (a step's and a map's
+ * evaluations, which read nothing else, so skip writing them). */
+typedef struct mot_drive {
+    double loss_w, current_peak_a, modulation_index, power_factor;
+    bool inverter_active;
+} mot_drive;
+ev_status mot_eval_row_drive(const mot_model *m, const mot_row *row, double torque_nm,
+                             mot_drive *out, ev_err *err);
 
 /* Idle (no torque demanded) at speed: PMSM magnet iron loss with gates off, or field-weakening
  * current with the inverter active above the back-EMF speed; IM de-fluxed and SRM unexcited:

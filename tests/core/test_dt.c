@@ -5,6 +5,8 @@
 #include "check.h"
 #include "dt.h"
 
+#include <string.h>
+
 static const double R_W = 0.36;
 static const inv_params IGBT = {INV_IGBT, 0.8, 0.001, 0.9,   0.0008, 0.040,
                                 0.008,    400, 450,   10000, 30,     0};
@@ -246,8 +248,62 @@ static void one_motor_half_serves_every_dc_link(void)
     }
 }
 
+/* dt_eval_row_loss is dt_eval_row's arithmetic without the operating point's other fields:
+ * the same status and the same bits, in and out of the envelope, for every kind of motor loss
+ * and of inverter, idle and active, at several DC links. */
+static void the_loss_alone_is_the_whole_points_loss(void)
+{
+    const mot_tech techs[] = {MOT_PMSM, MOT_IM, MOT_SRM};
+    int n = 0, refused = 0;
+    for (int c = 0; c < 5; c++) {
+        dt_spec s = poly_drivetrain();
+        if (c >= 1 && c <= 3) {
+            s.motor.kind = MOT_LOSS_PHYSICAL;
+            s.motor.tech = techs[c - 1];
+        }
+        s.inverter = c == 4 ? s.inverter : IGBT; /* the polynomial motor twice: both inverters */
+        if (c == 0)
+            s.gearbox.decoupler = GBX_DECOUPLER_MOTOR_SIDE;
+        dt_model *d = dt_model_create(&s, NULL);
+        CHECK(d != NULL);
+        for (double v = 0.0; v < 1.02 * dt_speed_max_m_s(d); v += 2.9) {
+            dt_row row;
+            dt_row_at(d, fmin(v, dt_speed_max_m_s(d)), &row);
+            row.speed_m_s = v; /* beyond the limit too: the same refusal */
+            for (double f = -1.1; f <= 1.1; f += 0.1) {
+                const double tw = f > 0.0 ? f * row.wheel_max_nm : f * row.wheel_min_nm;
+                const dt_mode m = fabs(f) < 1e-9 ? DT_IDLE : DT_ACTIVE;
+                const double t = m == DT_IDLE ? 0.0 : tw;
+                for (int k = 0; k < 3; k++) {
+                    const double dc_v = k == 0 ? 0.0 : (0.75 + 0.25 * k) * s.motor.dc_voltage_v;
+                    dt_point whole;
+                    dt_loss lean;
+                    ev_err e1 = {0}, e2 = {0};
+                    const ev_status a = dt_eval_row(&row, t, m, dc_v, &whole, &e1);
+                    const ev_status b = dt_eval_row_loss(&row, t, m, dc_v, &lean, &e2);
+                    CHECK(a == b);
+                    if (a != EV_OK) {
+                        CHECK(strcmp(e1.field, e2.field) == 0);
+                        refused++;
+                        continue;
+                    }
+                    CHECK(memcmp(&lean.power_elec_w, &whole.power_elec_w, sizeof(double)) == 0);
+                    CHECK(memcmp(&lean.loss_w, &whole.loss_w, sizeof(double)) == 0);
+                    CHECK(memcmp(&lean.motor_w, &whole.motor_w, sizeof(double)) == 0);
+                    CHECK(memcmp(&lean.inverter_w, &whole.inverter_w, sizeof(double)) == 0);
+                    CHECK(memcmp(&lean.gearbox_w, &whole.gearbox_w, sizeof(double)) == 0);
+                    n++;
+                }
+            }
+        }
+        dt_model_free(d);
+    }
+    CHECK(n > 1000 && refused > 100);
+}
+
 int main(void)
 {
+    the_loss_alone_is_the_whole_points_loss();
     one_motor_half_serves_every_dc_link();
     the_dc_link_voltage_scales_the_switching_loss();
     im_flux_minimises_motor_plus_inverter_loss();
