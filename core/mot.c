@@ -11,9 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define PHYS_N_SPEED 121  /* tabulation grid of a physical model: speeds 0..w_max */
-#define PHYS_N_HALF  60   /* torque points on each side of zero */
-#define EST_PF       0.85 /* power factor assumed for table and polynomial motors */
+#define EST_PF 0.85 /* power factor assumed for table and polynomial motors */
 
 /* ---------- technologies ---------- */
 
@@ -290,20 +288,21 @@ static void solve_node(mot_model *m, size_t i, int j, double shift, double *hint
 static void tabulate_physical(mot_model *m)
 {
     const mot_ratings *r = &m->spec.ratings;
+    const int n_half = m->ops->n_half; /* torque nodes on each side of zero */
     m->uniform = true;
-    m->n_neg = PHYS_N_HALF;
+    m->n_neg = (size_t)n_half;
     for (size_t i = 0; i < m->nw; i++)
         m->w[i] = r->max_speed_rad_s * (double)i / (double)(m->nw - 1);
     /* the shift grows with speed: the top of the axis covers the envelope's top at w_max too */
     const double top = r->peak_torque_nm + ev_fmax(torque_shift(m, m->w[m->nw - 1]), 0.0);
     for (int j = 0; j < (int)m->nt; j++)
-        m->t[j] = j < PHYS_N_HALF
-                      ? -r->generating_scale * r->peak_torque_nm * (PHYS_N_HALF - j) / PHYS_N_HALF
-                      : top * (j - PHYS_N_HALF) / PHYS_N_HALF;
+        m->t[j] = j < n_half ? -r->generating_scale * r->peak_torque_nm * (n_half - j) / n_half
+                             : top * (j - n_half) / n_half;
     m->inv_dw = (double)(m->nw - 1) / r->max_speed_rad_s;
-    m->inv_dt_neg = PHYS_N_HALF / (r->generating_scale * r->peak_torque_nm);
-    m->inv_dt_pos = PHYS_N_HALF / top;
-    const int n0 = PHYS_N_HALF; /* the table's zero torque column */
+    m->inv_dt_neg = n_half / (r->generating_scale * r->peak_torque_nm);
+    m->inv_dt_pos = n_half / top;
+    const int n0 = n_half; /* the table's zero torque column */
+    double hint[2][MOT_HINT_N] = {{0}};
     for (size_t i = 0; i < m->nw; i++) {
         const double shift = torque_shift(m, m->w[i]);
         /* Only the nodes of cells an in-envelope point can fall in: up to the first node past
@@ -323,7 +322,11 @@ static void tabulate_physical(mot_model *m)
         /* outwards from T = 0 on each side, each node starting from its neighbour's solution;
          * the two sides' chains side by side, so that the processor overlaps their solutions
          * (each waits on its own square roots and divisions, not on the other's) */
-        double hint[2][MOT_HINT_N] = {{0}};
+        for (int side = 0; side < 2; side++) /* a row's first nodes from the last row's */
+            if (m->ops->next_row)
+                m->ops->next_row(hint[side]);
+            else
+                memset(hint[side], 0, sizeof hint[side]);
         const int len[2] = {j_hi - n0 + 1, n0 - j_lo}; /* n0..j_hi and n0 - 1 down to j_lo */
         for (int s = 0; s < len[0] || s < len[1]; s++)
             for (int side = 0; side < 2; side++)
@@ -498,7 +501,8 @@ mot_model *mot_model_create(const mot_spec *spec, ev_err *err)
         /* Closed-form technologies are evaluated directly, the others tabulated. */
         if (st != EV_OK)
             ; /* the given parameters were refused */
-        else if (m->ops->tabulated && !alloc_table(m, PHYS_N_SPEED, 2 * PHYS_N_HALF + 1, true))
+        else if (m->ops->tabulated &&
+                 !alloc_table(m, (size_t)m->ops->n_speed, 2 * (size_t)m->ops->n_half + 1, true))
             st = ev_err_set(err, EV_ENOMEM, "model", "out of memory");
         else if (m->ops->tabulated)
             tabulate_physical(m);

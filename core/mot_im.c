@@ -67,6 +67,20 @@ static double im_torque_shift(const mot_model *m, double w)
     return w > 0.0 ? mot_mech_loss_w(&m->phys, w) / w : 0.0;
 }
 
+/* im_solve's hint (MOT_HINT_N): [0] the last node's log i_d, [1] 1 where known, [2] and [3]
+ * the one before's; the row's first node's log i_d and 1 where known, for the next row. */
+enum { H_ROW_X = 4, H_ROW_KNOWN = 5 };
+
+/* A row's start: only the last row's first node is kept. */
+static void im_next_row(double *hint)
+{
+    const double x = hint[H_ROW_X], known = hint[H_ROW_KNOWN];
+    for (int k = 0; k < MOT_HINT_N; k++)
+        hint[k] = 0.0;
+    hint[H_ROW_X] = x;
+    hint[H_ROW_KNOWN] = known;
+}
+
 static void im_solve(const mot_model *m, double w, double torque_nm, double *hint, mot_point *out)
 {
     const mot_physical *ph = &m->phys;
@@ -84,6 +98,18 @@ static void im_solve(const mot_model *m, double w, double torque_nm, double *hin
     double x = lo;
     if (fabs(c.t_em) > 0.0) {
         bool done = false;
+        const bool first = hint && hint[1] != 1.0; /* a row's first node: no neighbour yet */
+        if (first && hint[H_ROW_KNOWN] == 1.0) {
+            /* the last row's first node's flux: the same torque node a speed step away */
+            double fx;
+            done = ev_min_near(im_objective, &c, hint[H_ROW_X], 1e-2, 4e-2, lo, hi, 1e-6, &x, &fx);
+            if (!done) { /* Brent near it, as below */
+                const double a = ev_fmax(lo, hint[H_ROW_X] - 0.1);
+                const double b = ev_fmin(hi, hint[H_ROW_X] + 0.1);
+                x = ev_brent_min(im_objective, &c, a, b, 1e-6, NULL);
+                done = (x - a > 1e-6 || a == lo) && (b - x > 1e-6 || b == hi);
+            }
+        }
         if (hint && hint[1] == 1.0) {
             /* the last two nodes' fluxes (hint[2], hint[3]: the one before, where known) say
              * where this one's is, to about their step: successive parabolas from there (most
@@ -100,6 +126,10 @@ static void im_solve(const mot_model *m, double w, double torque_nm, double *hin
         }
         if (!done)
             x = ev_brent_min(im_objective, &c, lo, hi, 1e-6, NULL);
+        if (first) {
+            hint[H_ROW_X] = x;
+            hint[H_ROW_KNOWN] = 1.0;
+        }
         if (hint) {
             hint[2] = hint[0];
             hint[3] = hint[1];
@@ -167,9 +197,12 @@ static const mot_param_desc params[] = {
 const mot_tech_ops mot_im_ops = {
     .derive = derive_im,
     .solve = im_solve,
+    .next_row = im_next_row,
     .idle = mot_idle_unexcited,
     .torque_shift = im_torque_shift,
     .tabulated = true,
+    .n_speed = 61, /* p99 3.7e-3; 121 x 121 gave 2.6e-3 at four times the build (test_mot) */
+    .n_half = 30,
     .drive_from_squares = true,
     .idle_tabulated = false,
     .params = params,

@@ -43,6 +43,9 @@ typedef struct mot_tech_ops {
      * last few along a grid line) to start from (all zero: none), updated with this
      * point's; the answer is the same minimiser to the solvers' tolerances either way. */
     void (*solve)(const mot_model *m, double w, double torque_nm, double *hint, mot_point *out);
+    /* A grid row's hint from the last row's (the one its torque chain left): NULL: none, the
+     * row starts with all zero. */
+    void (*next_row)(double *hint);
     /* Idle at speed: no torque demanded. */
     void (*idle)(const mot_model *m, double w, mot_point *out);
     /* The table's torque axis at speed w is the shaft torque plus this (NULL: plus 0), so that
@@ -50,6 +53,9 @@ typedef struct mot_tech_ops {
      * loss a V in the electromagnetic torque, with its point at T = -T_friction(w). */
     double (*torque_shift)(const mot_model *m, double w);
     bool tabulated; /* solve is costly: tabulated on the model's grid at creation */
+    /* that grid: n_speed speeds 0..w_max, n_half torque nodes on each side of zero; no finer
+     * than the tabulation error bound needs (test_mot, docs/drivetrain.md) */
+    int n_speed, n_half;
     /* the table holds the squares of current and modulation index: the IM's loss-minimising
      * flux makes current and voltage grow as the square root of the electromagnetic torque
      * from the table's zero column, which a linear interpolation of the quantities themselves

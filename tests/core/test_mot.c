@@ -480,15 +480,15 @@ static void tabulation_error_stays_within_its_documented_bound(void)
         printf("  technology %d tabulated: IGBT inverter loss through its current, modulation and "
                "power factor: median %.2e, 99th percentile %.2e, max %.2e relative; max %.1f W\n",
                tech, rel_inv[n / 2], rel_inv[n * 99 / 100], rel_inv[n - 1], worst_inv);
-        /* measured: p99 4.5e-3 (PMSM), 2.6e-3 (IM, its table's zero column on the V's point at
-         * zero electromagnetic torque; 2.3e-2 with the column at zero shaft torque); at most
-         * 19 W (PMSM), 10 W (IM) */
-        const bool pmsm = tech == MOT_PMSM;
+        /* measured: p99 4.5e-3 (PMSM), 3.7e-3 (IM on its 61 x 61 grid; 2.6e-3 on 121 x 121,
+         * its table's zero column on the V's point at zero electromagnetic torque; 2.3e-2 with
+         * the column at zero shaft torque); at most 19 W (PMSM), 20 W (IM) */
         CHECK(rel[n / 2] < 1e-3);
-        CHECK(rel[n * 99 / 100] < 0.005); /* the speed issue's 0.5 % */
-        CHECK(worst_abs < (pmsm ? 0.0004 : 0.0002) * s.ratings.peak_power_w); /* 32 W, 16 W */
+        CHECK(rel[n * 99 / 100] < 0.005);                   /* the speed issue's 0.5 % */
+        CHECK(worst_abs < 0.0004 * s.ratings.peak_power_w); /* 32 W */
         /* the inverter's loss through the table's current, modulation index and power factor:
-         * measured p99 5.8e-3, at most 14 W (PMSM), 1.3e-3 and 2.2 W (IM; p99 0.35 and 67 W when
+         * measured p99 5.8e-3, at most 14 W (PMSM), 2.3e-3 and 11 W (IM; 1.3e-3 and 2.2 W on
+         * 121 x 121; p99 0.35 and 67 W when
          * its table interpolated the current and modulation index themselves: they grow as the
          * square root of the torque from its zero column) */
         CHECK(rel_inv[n * 99 / 100] < 0.01);
