@@ -103,7 +103,7 @@ typedef struct wheel_eval {
  * where an earlier evaluation there worked it out, else worked out, and kept there while there
  * is room (else in scratch). */
 static ev_status motor_half(alloc_rows *rows, const dt_row *row, double t, dt_mode m,
-                            dt_point *scratch, const dt_point **half, ev_err *err)
+                            dt_half *scratch, const dt_half **half, ev_err *err)
 {
     for (int i = 0; i < rows->n_kept; i++)
         if (rows->kept[i].row == row && rows->kept[i].torque_nm == t) {
@@ -112,10 +112,10 @@ static ev_status motor_half(alloc_rows *rows, const dt_row *row, double t, dt_mo
         }
     if (rows->n_kept == ALLOC_ROWS_KEPT) {
         *half = scratch;
-        return dt_eval_row_motor(row, t, m, scratch, err);
+        return dt_eval_row_half(row, t, m, scratch, err);
     }
     alloc_kept *k = &rows->kept[rows->n_kept];
-    const ev_status st = dt_eval_row_motor(row, t, m, &k->motor, err);
+    const ev_status st = dt_eval_row_half(row, t, m, &k->motor, err);
     if (st == EV_OK) {
         k->row = row;
         k->torque_nm = t;
@@ -155,16 +155,16 @@ static ev_status wheel_loss_kept(const alloc_axle *a, const dt_row *row, alloc_r
     }
     const double k = a->shared ? 2.0 : 1.0, per = a->shared ? 0.5 : 1.0;
     const dt_mode mode = tau == 0.0 ? DT_IDLE : DT_ACTIVE;
-    dt_point scratch;
-    const dt_point *h;
-    dt_dc dc;
+    dt_half scratch;
+    const dt_half *h;
+    dt_loss dc;
     ev_status st = motor_half(rows, row, k * tau, mode, &scratch, &h, err);
     if (st == EV_OK)
-        st = dt_eval_row_dc(row, k * tau, mode, dc_v, h, &dc, err);
+        st = dt_eval_half_dc(row, k * tau, mode, dc_v, h, &dc, err);
     if (st != EV_OK)
         return st;
-    *out = (wheel_eval){dc.loss_w * per, dc.power_elec_w * per, h->motor_w * per,
-                        dc.inverter_w * per, h->gearbox_w * per};
+    *out = (wheel_eval){dc.loss_w * per, dc.power_elec_w * per, dc.motor_w * per,
+                        dc.inverter_w * per, dc.gearbox_w * per};
     return EV_OK;
 }
 

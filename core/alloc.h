@@ -247,7 +247,7 @@ ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strateg
 /* Both axles' drivetrain rows at one speed (dt_row_at), what every allocation at that speed
  * reads first: worked out once by alloc_rows_at for several allocations at one speed (the
  * strategies of one simulation step). They depend on the vehicle's drivetrains only, not on
- * its DC link. The allocations lent them keep there the motor halves (dt_eval_row_motor) of
+ * its DC link. The allocations lent them keep there the motor halves (dt_eval_row_half) of
  * their results' evaluations, which hold at that speed whatever the DC link: an allocation that
  * asks the same wheel torque of a drivetrain as an earlier one (CA splitting as ED or SA did,
  * ICA where its map says a single axle) works out only the inverter at its own DC link. */
@@ -255,7 +255,7 @@ ev_status alloc_side(const alloc_vehicle *v, const alloc_map *map, alloc_strateg
 typedef struct alloc_kept {
     const dt_row *row; /* the drivetrain: &front or &rear */
     double torque_nm;  /* the drivetrain's wheel torque; exactly 0: idle */
-    dt_point motor;    /* dt_eval_row_motor's point */
+    dt_half motor;     /* dt_eval_row_half's */
 } alloc_kept;
 
 typedef struct alloc_rows {

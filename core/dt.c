@@ -223,8 +223,8 @@ void dt_row_at(const dt_model *d, double speed_m_s, dt_row *out)
     wheel_envelope(d, w_m, out->motor.t_max, &out->wheel_max_nm, &out->wheel_min_nm);
 }
 
-/* The two halves' bodies, inlined in dt_eval_row and in their own functions (dt_eval_row
- * calling the two public functions instead cost 1.5-2 % of a simulation's instructions). */
+/* The operating point but for the inverter at the DC link: dt_eval_row's first half, and what
+ * dt_eval_row_half takes where the point is idle or refused. */
 static inline ev_status motor_part(const dt_row *row, double wheel_torque_nm, dt_mode mode,
                                    dt_point *out, ev_err *err)
 {
@@ -262,68 +262,40 @@ static inline ev_status motor_part(const dt_row *row, double wheel_torque_nm, dt
     return prepare_inverter(row, mode, p, err);
 }
 
-static inline ev_status dc_part(const dt_row *row, double wheel_torque_nm, dt_mode mode,
-                                double dc_voltage_v, const dt_point *half, dt_dc *out, ev_err *err)
+ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, double dc_voltage_v,
+                      dt_point *out, ev_err *err)
 {
-    /* the inverter at this DC link, from what the motor half prepared of it */
-    const ev_status st =
-        inverter_at_link(row->d, &half->motor, &half->inv, dc_voltage_v, &out->inverter_w, err);
+    ev_status st = motor_part(row, wheel_torque_nm, mode, out, err);
+    if (st == EV_OK) /* the inverter at this DC link, from what the first half prepared of it */
+        st = inverter_at_link(row->d, &out->motor, &out->inv, dc_voltage_v, &out->inverter_w, err);
     if (st != EV_OK)
         return st;
-    out->loss_w = half->motor_w + out->inverter_w + half->gearbox_w;
+    out->loss_w = out->motor_w + out->inverter_w + out->gearbox_w;
     out->power_elec_w =
         mode == DT_IDLE ? out->loss_w : wheel_torque_nm * row->wheel_speed_rad_s + out->loss_w;
     return EV_OK;
 }
 
-ev_status dt_eval_row_motor(const dt_row *row, double wheel_torque_nm, dt_mode mode, dt_point *out,
-                            ev_err *err)
-{
-    return motor_part(row, wheel_torque_nm, mode, out, err);
-}
-
-ev_status dt_eval_row_dc(const dt_row *row, double wheel_torque_nm, dt_mode mode,
-                         double dc_voltage_v, const dt_point *half, dt_dc *out, ev_err *err)
-{
-    return dc_part(row, wheel_torque_nm, mode, dc_voltage_v, half, out, err);
-}
-
-ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, double dc_voltage_v,
-                      dt_point *out, ev_err *err)
-{
-    ev_status st = motor_part(row, wheel_torque_nm, mode, out, err);
-    dt_dc dc;
-    if (st == EV_OK)
-        st = dc_part(row, wheel_torque_nm, mode, dc_voltage_v, out, &dc, err);
-    if (st != EV_OK)
-        return st;
-    out->inverter_w = dc.inverter_w;
-    out->loss_w = dc.loss_w;
-    out->power_elec_w = dc.power_elec_w;
-    return EV_OK;
-}
-
-ev_status dt_eval_row_loss(const dt_row *row, double wheel_torque_nm, dt_mode mode,
-                           double dc_voltage_v, dt_loss *out, ev_err *err)
+ev_status dt_eval_row_half(const dt_row *row, double wheel_torque_nm, dt_mode mode, dt_half *out,
+                           ev_err *err)
 {
     const dt_model *d = row->d;
-    if (mode == DT_IDLE) {
-        dt_point p;
-        const ev_status st = dt_eval_row(row, wheel_torque_nm, mode, dc_voltage_v, &p, err);
-        if (st == EV_OK)
-            *out = (dt_loss){p.power_elec_w, p.loss_w, p.motor_w, p.inverter_w, p.gearbox_w};
-        return st;
-    }
-    /* motor_part's and dc_part's arithmetic, in their order */
     const double speed_m_s = row->speed_m_s;
     const double tol = 1e-9 * (1.0 + fabs(wheel_torque_nm));
-    if (!(speed_m_s >= 0.0 && speed_m_s <= dt_speed_max_m_s(d) * (1.0 + 1e-12)) ||
+    if (mode == DT_IDLE ||
+        !(speed_m_s >= 0.0 && speed_m_s <= dt_speed_max_m_s(d) * (1.0 + 1e-12)) ||
         wheel_torque_nm > row->wheel_max_nm + tol || -wheel_torque_nm > row->wheel_min_nm + tol) {
-        dt_point p; /* its error */
-        return motor_part(row, wheel_torque_nm, mode, &p, err);
+        dt_point p; /* idle, or motor_part's error */
+        const ev_status st = motor_part(row, wheel_torque_nm, mode, &p, err);
+        if (st == EV_OK)
+            *out = (dt_half){p.motor_w, p.gearbox_w, p.motor.modulation_index,
+                             p.motor.inverter_active, p.inv};
+        return st;
     }
-    double t_m, gearbox_w;
-    gbx_input_torque(&d->spec.gearbox, wheel_torque_nm, row->wheel_speed_rad_s, &t_m, &gearbox_w);
+    /* motor_part's arithmetic, in its order, reading of the motor only what the loss needs */
+    double t_m;
+    gbx_input_torque(&d->spec.gearbox, wheel_torque_nm, row->wheel_speed_rad_s, &t_m,
+                     &out->gearbox_w);
     const double tm_max = row->motor.t_max;
     const double tm_min = d->spec.motor.ratings.generating_scale * tm_max;
     if (t_m > tm_max && tm_max > 0.0)
@@ -331,28 +303,46 @@ ev_status dt_eval_row_loss(const dt_row *row, double wheel_torque_nm, dt_mode mo
     if (t_m < -tm_min)
         t_m = -tm_min;
     mot_drive md;
-    ev_status st = mot_eval_row_drive(d->motor, &row->motor, t_m, &md, err);
+    const ev_status st = mot_eval_row_drive(d->motor, &row->motor, t_m, &md, err);
     if (st != EV_OK)
         return st;
+    out->motor_w = md.loss_w;
+    out->modulation_index = md.modulation_index;
+    out->inverter_active = md.inverter_active;
+    if (!md.inverter_active)
+        return EV_OK;
+    return inv_prepare(&d->spec.inverter, md.current_peak_a,
+                       ev_fmax(ev_fmin(md.power_factor, 1.0), -1.0), t_m * row->motor.w + md.loss_w,
+                       &out->inv, err);
+}
+
+ev_status dt_eval_half_dc(const dt_row *row, double wheel_torque_nm, dt_mode mode,
+                          double dc_voltage_v, const dt_half *half, dt_loss *out, ev_err *err)
+{
+    /* dc_part's and inverter_at_link's arithmetic */
     double inverter_w = 0.0;
-    if (md.inverter_active) {
-        inv_prepared q;
-        st = inv_prepare(&d->spec.inverter, md.current_peak_a,
-                         ev_fmax(ev_fmin(md.power_factor, 1.0), -1.0),
-                         t_m * row->motor.w + md.loss_w, &q, err);
-        if (st != EV_OK)
-            return st;
-        const double v_model = d->spec.motor.dc_voltage_v;
+    if (half->inverter_active) {
+        const double v_model = row->d->spec.motor.dc_voltage_v;
         const double v = dc_voltage_v > 0.0 ? dc_voltage_v : v_model;
-        st = inv_prepared_loss(&q, ev_fmin(md.modulation_index * (v_model / v), 1.2), v,
-                               &inverter_w, err);
+        const ev_status st = inv_prepared_loss(
+            &half->inv, ev_fmin(half->modulation_index * (v_model / v), 1.2), v, &inverter_w, err);
         if (st != EV_OK)
             return st;
     }
-    out->motor_w = md.loss_w;
-    out->gearbox_w = gearbox_w;
+    out->motor_w = half->motor_w;
+    out->gearbox_w = half->gearbox_w;
     out->inverter_w = inverter_w;
-    out->loss_w = md.loss_w + inverter_w + gearbox_w;
-    out->power_elec_w = wheel_torque_nm * row->wheel_speed_rad_s + out->loss_w;
+    out->loss_w = half->motor_w + inverter_w + half->gearbox_w;
+    out->power_elec_w =
+        mode == DT_IDLE ? out->loss_w : wheel_torque_nm * row->wheel_speed_rad_s + out->loss_w;
     return EV_OK;
+}
+
+ev_status dt_eval_row_loss(const dt_row *row, double wheel_torque_nm, dt_mode mode,
+                           double dc_voltage_v, dt_loss *out, ev_err *err)
+{
+    dt_half h;
+    const ev_status st = dt_eval_row_half(row, wheel_torque_nm, mode, &h, err);
+    return st != EV_OK ? st
+                       : dt_eval_half_dc(row, wheel_torque_nm, mode, dc_voltage_v, &h, out, err);
 }

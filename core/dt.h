@@ -79,15 +79,7 @@ typedef struct dt_row {
 void dt_row_at(const dt_model *d, double speed_m_s, dt_row *out);
 ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, double dc_voltage_v,
                       dt_point *out, ev_err *err);
-/* dt_eval_row in two halves, the same point: first what the DC link does not reach (the
- * gearbox and the motor: every field but inverter_w, loss_w and power_elec_w), then, from that
- * half, the inverter at dc_voltage_v and the sums. Several evaluations at one wheel torque and
- * different DC links (strategies stepped together) can so share the first half. */
-typedef struct dt_dc {
-    double inverter_w, loss_w, power_elec_w;
-} dt_dc;
-
-/* What a loss's caller reads of dt_eval_row's point (the sums and the three losses), the same
+/* What a loss's caller reads of dt_eval_row's point (the sums and the three losses): the same
  * bits, without the operating point's other fields. */
 typedef struct dt_loss {
     double power_elec_w, loss_w, motor_w, inverter_w, gearbox_w;
@@ -96,9 +88,20 @@ typedef struct dt_loss {
 ev_status dt_eval_row_loss(const dt_row *row, double wheel_torque_nm, dt_mode mode,
                            double dc_voltage_v, dt_loss *out, ev_err *err);
 
-ev_status dt_eval_row_motor(const dt_row *row, double wheel_torque_nm, dt_mode mode, dt_point *out,
-                            ev_err *err);
-ev_status dt_eval_row_dc(const dt_row *row, double wheel_torque_nm, dt_mode mode,
-                         double dc_voltage_v, const dt_point *half, dt_dc *out, ev_err *err);
+/* dt_eval_row_loss in two halves, the same bits: first what the DC link does not reach (the
+ * gearbox, the motor, the inverter's loss but for the link), then, from that half, the
+ * inverter at dc_voltage_v and the sums. Several evaluations at one wheel torque and different
+ * DC links (strategies stepped together) can so share the first half. */
+typedef struct dt_half {
+    double motor_w, gearbox_w;
+    double modulation_index; /* the motor's, at the model's own DC link */
+    bool inverter_active;
+    inv_prepared inv; /* where inverter_active */
+} dt_half;
+
+ev_status dt_eval_row_half(const dt_row *row, double wheel_torque_nm, dt_mode mode, dt_half *out,
+                           ev_err *err);
+ev_status dt_eval_half_dc(const dt_row *row, double wheel_torque_nm, dt_mode mode,
+                          double dc_voltage_v, const dt_half *half, dt_loss *out, ev_err *err);
 
 #endif

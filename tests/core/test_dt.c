@@ -190,13 +190,13 @@ static void the_dc_link_voltage_scales_the_switching_loss(void)
     dt_model_free(d);
 }
 
-/* dt_eval_row's two halves (dt_eval_row_motor, then dt_eval_row_dc on that half) give what
- * dt_eval_at gives, bit for bit, at any DC link and from one half for several links: what the
- * strategies stepped together share (alloc_rows). The DC half is also worked out by hand from
- * the motor half: the bridge's loss (inv_loss_eval) at the half's current, its modulation index
- * scaled by the model's over the link's voltage (at most 1.2), its power factor, and the link's
- * voltage, nothing where the inverter is off; then P_elec = T_w w_w + the three losses (idle:
- * the losses). Active and idle, with and without a motor-side decoupler. */
+/* dt_eval_row_loss's two halves (dt_eval_row_half, then dt_eval_half_dc on that half) give
+ * what dt_eval_at gives, bit for bit, at any DC link and from one half for several links: what
+ * the strategies stepped together share (alloc_rows). The DC half is also worked out by hand:
+ * the bridge's loss (inv_loss_eval) at the whole point's current, its modulation index scaled by
+ * the model's over the link's voltage (at most 1.2), its power factor, and the link's voltage,
+ * nothing where the inverter is off; then P_elec = T_w w_w + the three losses (idle: the
+ * losses). Active and idle, with and without a motor-side decoupler. */
 static void one_motor_half_serves_every_dc_link(void)
 {
     for (int dec = 0; dec < 2; dec++) {
@@ -214,22 +214,24 @@ static void one_motor_half_serves_every_dc_link(void)
                 const double tw = f > 0.0 ? f * row.wheel_max_nm : f * row.wheel_min_nm;
                 const dt_mode m = fabs(f) < 1e-9 ? DT_IDLE : DT_ACTIVE;
                 const double t = m == DT_IDLE ? 0.0 : tw;
-                dt_point half;
-                if (dt_eval_row_motor(&row, t, m, &half, NULL) != EV_OK)
+                dt_half half;
+                if (dt_eval_row_half(&row, t, m, &half, NULL) != EV_OK)
                     continue;
                 for (int k = 0; k < 3; k++) {
                     const double dc_v = (0.8 + 0.15 * k) * s.motor.dc_voltage_v;
                     dt_point whole;
-                    dt_dc dc;
+                    dt_loss dc;
                     CHECK(dt_eval_at(d, v, t, m, dc_v, &whole, NULL) == EV_OK);
-                    CHECK(dt_eval_row_dc(&row, t, m, dc_v, &half, &dc, NULL) == EV_OK);
+                    CHECK(dt_eval_half_dc(&row, t, m, dc_v, &half, &dc, NULL) == EV_OK);
                     CHECK(dc.inverter_w == whole.inverter_w && dc.loss_w == whole.loss_w &&
                           dc.power_elec_w == whole.power_elec_w);
+                    CHECK(half.inverter_active == whole.motor.inverter_active);
                     double inv = 0.0;
-                    if (half.motor.inverter_active) {
-                        const double mi = half.motor.modulation_index * s.motor.dc_voltage_v / dc_v;
-                        const inv_point ip = {half.motor.current_peak_a, fmin(mi, 1.2),
-                                              fmax(-1.0, fmin(1.0, half.motor.power_factor)), dc_v,
+                    if (whole.motor.inverter_active) {
+                        const double mi =
+                            whole.motor.modulation_index * s.motor.dc_voltage_v / dc_v;
+                        const inv_point ip = {whole.motor.current_peak_a, fmin(mi, 1.2),
+                                              fmax(-1.0, fmin(1.0, whole.motor.power_factor)), dc_v,
                                               0.0};
                         CHECK(inv_loss_eval(&IGBT, &ip, &inv, NULL) == EV_OK);
                     }
