@@ -240,11 +240,17 @@ static int match_keys(const cJSON *obj, const api_fdesc *fields, size_t n, const
     bool bad_unknown = false;
     for (size_t i = 0; i < n; i++)
         item[i] = NULL;
+    size_t next = 0; /* where the search starts: after the last key's field (documents, as
+                        the presets expand them, mostly follow the fields' order) */
     for (const cJSON *c = obj ? obj->child : NULL; c; c = c->next, pos++) {
         size_t k = tag && strcmp(c->string, tag) == 0 ? n : n + 1;
-        for (size_t i = 0; k > n && i < n; i++)
-            if (strcmp(fields[i].name, c->string) == 0)
+        for (size_t s = 0; k > n && s < n; s++) { /* the names differ: any order finds it */
+            const size_t i = next + s < n ? next + s : next + s - n;
+            if (fields[i].name[0] == c->string[0] && strcmp(fields[i].name, c->string) == 0)
                 k = i;
+        }
+        if (k < n)
+            next = k + 1 < n ? k + 1 : 0;
         if (k > n) { /* unknown */
             if (pos < bad_pos) {
                 bad_pos = pos;
