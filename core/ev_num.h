@@ -54,10 +54,13 @@ static inline double ev_norm(double a, double b)
 size_t ev_table_cell(const double *x, size_t n, double at);
 
 /* min(floor(f), last) for f >= 0 as a cell index (NaN and +inf: last), by truncation: floor
- * is a library call on the baseline x86-64 target, truncation one instruction. */
+ * is a library call on the baseline x86-64 target, truncation one instruction. Through signed
+ * integers (the same values for tables below 2^53 cells): the unsigned conversions take a
+ * dozen instructions and two branches each way. */
 static inline size_t ev_cell_index(double f, size_t last)
 {
-    return f < (double)last ? (size_t)f : last;
+    const long long l = (long long)last;
+    return f < (double)l ? (size_t)(long long)f : last;
 }
 
 /* The same cell, trying the cell `hint` first (a state that moves a little each step stays in
