@@ -12,8 +12,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SCAN_N      16   /* interior scan points of every minimisation in r */
-#define R_TOL       1e-5 /* in r: the loss is flat at its minimum, so its error is ~1e-10 */
+#define SCAN_N 12 /* intervals of every minimisation's scan in r (16 before 2026-12-15) */
+/* in r: on a smooth minimum the loss's error is ~1e-8 of it; where the minimum sits at a table's
+ * kink, at most 2e-7 of a cycle's OPT energy against 1e-5 (docs/allocation.md) */
+#define R_TOL       1e-4
 #define TAU_SW_SCAN 64
 
 /* ---------- one wheel of an axle ---------- */
