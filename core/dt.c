@@ -118,27 +118,27 @@ double dt_wheel_torque_min_nm(const dt_model *d, double speed_m_s)
     return t_min;
 }
 
-/* What of the inverter's loss at motor point mp (ac_power_w on its AC side) the DC link does
- * not reach: inv_prepare, the power factor held to [-1, 1]. */
-static ev_status inverter_prepare(const dt_model *d, const mot_point *mp, double ac_power_w,
-                                  inv_prepared *q, ev_err *err)
+/* What of the inverter's loss at a motor point (its peak current and power factor, ac_power_w
+ * on its AC side) the DC link does not reach: inv_prepare, the power factor held to [-1, 1]. */
+static ev_status inverter_prepare(const dt_model *d, double current_peak_a, double power_factor,
+                                  double ac_power_w, inv_prepared *q, ev_err *err)
 {
-    return inv_prepare(&d->spec.inverter, mp->current_peak_a,
-                       ev_fmax(ev_fmin(mp->power_factor, 1.0), -1.0), ac_power_w, q, err);
+    return inv_prepare(&d->spec.inverter, current_peak_a, ev_fmax(ev_fmin(power_factor, 1.0), -1.0),
+                       ac_power_w, q, err);
 }
 
-/* The inverter's loss at mp from q (inverter_prepare) at DC link dc_v (<= 0: the model's own);
- * the motor's phase voltage is what it is, so the modulation index scales with the model's
- * voltage over dc_v. Zero where the inverter is not active. */
-static ev_status inverter_at_link(const dt_model *d, const mot_point *mp, const inv_prepared *q,
-                                  double dc_v, double *loss_w, ev_err *err)
+/* The inverter's loss from q (inverter_prepare) at DC link dc_v (<= 0: the model's own), at a
+ * motor point of modulation_index at the model's voltage: the motor's phase voltage is what it
+ * is, so the index scales with the model's voltage over dc_v. Zero where it is not active. */
+static ev_status inverter_at_link(const dt_model *d, bool active, double modulation_index,
+                                  const inv_prepared *q, double dc_v, double *loss_w, ev_err *err)
 {
-    if (!mp->inverter_active) {
+    if (!active) {
         *loss_w = 0.0;
         return EV_OK;
     }
     const double v_model = d->spec.motor.dc_voltage_v, v = dc_v > 0.0 ? dc_v : v_model;
-    return inv_prepared_loss(q, ev_fmin(mp->modulation_index * (v_model / v), 1.2), v, loss_w, err);
+    return inv_prepared_loss(q, ev_fmin(modulation_index * (v_model / v), 1.2), v, loss_w, err);
 }
 
 /* The inverter's loss at a candidate motor operating point (mot_spec.drive_loss_w), at the
@@ -150,8 +150,8 @@ static double drive_loss(const void *ctx, const mot_point *p, double ac_power_w)
     double l = 0.0;
     if (!p->inverter_active)
         return 0.0;
-    return inverter_prepare(d, p, ac_power_w, &q, NULL) == EV_OK &&
-                   inverter_at_link(d, p, &q, 0.0, &l, NULL) == EV_OK
+    return inverter_prepare(d, p->current_peak_a, p->power_factor, ac_power_w, &q, NULL) == EV_OK &&
+                   inverter_at_link(d, true, p->modulation_index, &q, 0.0, &l, NULL) == EV_OK
                ? l
                : 0.0;
 }
@@ -166,7 +166,7 @@ static ev_status prepare_inverter(const dt_row *row, dt_mode mode, dt_point *p, 
     /* the inverter's AC side: idle, the motor's copper loss alone (no torque) */
     const double ac_w =
         mode == DT_IDLE ? mp->copper_w : p->motor_torque_nm * row->motor.w + p->motor_w;
-    return inverter_prepare(row->d, mp, ac_w, &p->inv, err);
+    return inverter_prepare(row->d, mp->current_peak_a, mp->power_factor, ac_w, &p->inv, err);
 }
 
 /* The motor half of an idle evaluation: the gearbox's spin and the idle motor. */
@@ -223,6 +223,35 @@ void dt_row_at(const dt_model *d, double speed_m_s, dt_row *out)
     wheel_envelope(d, w_m, out->motor.t_max, &out->wheel_max_nm, &out->wheel_min_nm);
 }
 
+/* Whether the row's speed lies within the drivetrain's range, and wheel torque t within its
+ * envelope there: what an evaluation checks first (motor_part says which is wrong). */
+static inline bool speed_within(const dt_row *row)
+{
+    return row->speed_m_s >= 0.0 && row->speed_m_s <= dt_speed_max_m_s(row->d) * (1.0 + 1e-12);
+}
+
+static inline bool torque_within(const dt_row *row, double t)
+{
+    const double tol = 1e-9 * (1.0 + fabs(t));
+    return !(t > row->wheel_max_nm + tol || -t > row->wheel_min_nm + tol);
+}
+
+/* The motor torque that wheel torque t asks at row (through the gearbox, whose loss goes to
+ * *gearbox_w), held inside the motor's envelope against rounding at its edge. */
+static inline double motor_torque_at(const dt_row *row, double t, double *gearbox_w)
+{
+    const dt_model *d = row->d;
+    double t_m;
+    gbx_input_torque(&d->spec.gearbox, t, row->wheel_speed_rad_s, &t_m, gearbox_w);
+    const double tm_max = row->motor.t_max;
+    const double tm_min = d->spec.motor.ratings.generating_scale * tm_max;
+    if (t_m > tm_max && tm_max > 0.0)
+        t_m = tm_max;
+    if (t_m < -tm_min)
+        t_m = -tm_min;
+    return t_m;
+}
+
 /* The operating point but for the inverter at the DC link: dt_eval_row's first half, and what
  * dt_eval_row_half takes where the point is idle or refused. */
 static inline ev_status motor_part(const dt_row *row, double wheel_torque_nm, dt_mode mode,
@@ -230,31 +259,21 @@ static inline ev_status motor_part(const dt_row *row, double wheel_torque_nm, dt
 {
     const dt_model *d = row->d;
     const double speed_m_s = row->speed_m_s;
-    if (!(speed_m_s >= 0.0 && speed_m_s <= dt_speed_max_m_s(d) * (1.0 + 1e-12)))
+    if (!speed_within(row))
         return ev_err_set(err, EV_ERANGE, "speed_m_s", "speed %.2f m/s is outside [0, %.2f]",
                           speed_m_s, dt_speed_max_m_s(d));
     if (mode == DT_IDLE)
         return eval_idle_motor(row, out, err);
-    const double tol = 1e-9 * (1.0 + fabs(wheel_torque_nm));
-    const double t_max = row->wheel_max_nm, t_min = row->wheel_min_nm;
-    if (wheel_torque_nm > t_max + tol || -wheel_torque_nm > t_min + tol)
+    if (!torque_within(row, wheel_torque_nm))
         return ev_err_set(err, EV_ERANGE, "wheel_torque_nm",
                           "wheel torque %.1f N m at %.2f m/s "
                           "is outside the drivetrain envelope [-%.1f, %.1f]",
-                          wheel_torque_nm, speed_m_s, t_min, t_max);
+                          wheel_torque_nm, speed_m_s, row->wheel_min_nm, row->wheel_max_nm);
     /* written in place: within the envelope only the motor's or the inverter's own check
      * (a non-finite point) can still fail, and then the point is not used */
     dt_point *p = out;
     p->motor_speed_rad_s = row->motor_speed_rad_s;
-    gbx_input_torque(&d->spec.gearbox, wheel_torque_nm, row->wheel_speed_rad_s, &p->motor_torque_nm,
-                     &p->gearbox_w);
-    /* Rounding at the envelope edge: keep the motor torque inside the motor's envelope. */
-    const double tm_max = row->motor.t_max;
-    const double tm_min = d->spec.motor.ratings.generating_scale * tm_max;
-    if (p->motor_torque_nm > tm_max && tm_max > 0.0)
-        p->motor_torque_nm = tm_max;
-    if (p->motor_torque_nm < -tm_min)
-        p->motor_torque_nm = -tm_min;
+    p->motor_torque_nm = motor_torque_at(row, wheel_torque_nm, &p->gearbox_w);
     const ev_status st = mot_eval_row(d->motor, &row->motor, p->motor_torque_nm, &p->motor, err);
     if (st != EV_OK)
         return st;
@@ -267,7 +286,8 @@ ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, d
 {
     ev_status st = motor_part(row, wheel_torque_nm, mode, out, err);
     if (st == EV_OK) /* the inverter at this DC link, from what the first half prepared of it */
-        st = inverter_at_link(row->d, &out->motor, &out->inv, dc_voltage_v, &out->inverter_w, err);
+        st = inverter_at_link(row->d, out->motor.inverter_active, out->motor.modulation_index,
+                              &out->inv, dc_voltage_v, &out->inverter_w, err);
     if (st != EV_OK)
         return st;
     out->loss_w = out->motor_w + out->inverter_w + out->gearbox_w;
@@ -280,11 +300,7 @@ ev_status dt_eval_row_half(const dt_row *row, double wheel_torque_nm, dt_mode mo
                            ev_err *err)
 {
     const dt_model *d = row->d;
-    const double speed_m_s = row->speed_m_s;
-    const double tol = 1e-9 * (1.0 + fabs(wheel_torque_nm));
-    if (mode == DT_IDLE ||
-        !(speed_m_s >= 0.0 && speed_m_s <= dt_speed_max_m_s(d) * (1.0 + 1e-12)) ||
-        wheel_torque_nm > row->wheel_max_nm + tol || -wheel_torque_nm > row->wheel_min_nm + tol) {
+    if (mode == DT_IDLE || !speed_within(row) || !torque_within(row, wheel_torque_nm)) {
         dt_point p; /* idle, or motor_part's error */
         const ev_status st = motor_part(row, wheel_torque_nm, mode, &p, err);
         if (st == EV_OK)
@@ -292,16 +308,8 @@ ev_status dt_eval_row_half(const dt_row *row, double wheel_torque_nm, dt_mode mo
                              p.motor.inverter_active, p.inv};
         return st;
     }
-    /* motor_part's arithmetic, in its order, reading of the motor only what the loss needs */
-    double t_m;
-    gbx_input_torque(&d->spec.gearbox, wheel_torque_nm, row->wheel_speed_rad_s, &t_m,
-                     &out->gearbox_w);
-    const double tm_max = row->motor.t_max;
-    const double tm_min = d->spec.motor.ratings.generating_scale * tm_max;
-    if (t_m > tm_max && tm_max > 0.0)
-        t_m = tm_max;
-    if (t_m < -tm_min)
-        t_m = -tm_min;
+    /* motor_part's path, reading of the motor only what the loss needs */
+    const double t_m = motor_torque_at(row, wheel_torque_nm, &out->gearbox_w);
     mot_drive md;
     const ev_status st = mot_eval_row_drive(d->motor, &row->motor, t_m, &md, err);
     if (st != EV_OK)
@@ -311,24 +319,19 @@ ev_status dt_eval_row_half(const dt_row *row, double wheel_torque_nm, dt_mode mo
     out->inverter_active = md.inverter_active;
     if (!md.inverter_active)
         return EV_OK;
-    return inv_prepare(&d->spec.inverter, md.current_peak_a,
-                       ev_fmax(ev_fmin(md.power_factor, 1.0), -1.0), t_m * row->motor.w + md.loss_w,
-                       &out->inv, err);
+    return inverter_prepare(d, md.current_peak_a, md.power_factor, t_m * row->motor.w + md.loss_w,
+                            &out->inv, err);
 }
 
 ev_status dt_eval_half_dc(const dt_row *row, double wheel_torque_nm, dt_mode mode,
                           double dc_voltage_v, const dt_half *half, dt_loss *out, ev_err *err)
 {
-    /* dc_part's and inverter_at_link's arithmetic */
-    double inverter_w = 0.0;
-    if (half->inverter_active) {
-        const double v_model = row->d->spec.motor.dc_voltage_v;
-        const double v = dc_voltage_v > 0.0 ? dc_voltage_v : v_model;
-        const ev_status st = inv_prepared_loss(
-            &half->inv, ev_fmin(half->modulation_index * (v_model / v), 1.2), v, &inverter_w, err);
-        if (st != EV_OK)
-            return st;
-    }
+    /* dt_eval_row's second half */
+    double inverter_w;
+    const ev_status st = inverter_at_link(row->d, half->inverter_active, half->modulation_index,
+                                          &half->inv, dc_voltage_v, &inverter_w, err);
+    if (st != EV_OK)
+        return st;
     out->motor_w = half->motor_w;
     out->gearbox_w = half->gearbox_w;
     out->inverter_w = inverter_w;

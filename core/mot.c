@@ -613,6 +613,30 @@ void mot_row_at(const mot_model *m, double speed_rad_s, mot_row *out)
     out->t_shift = m->spec.kind == MOT_LOSS_PHYSICAL && out->in_table ? torque_shift(m, w) : 0.0;
 }
 
+/* Whether torque t lies within the motor's envelope at the row's speed (eval_row's first check,
+ * which says what is wrong). */
+static inline bool row_within(const mot_model *m, const mot_row *row, double t)
+{
+    const double w = row->w, tol = 1e-9 * m->spec.ratings.peak_torque_nm;
+    return w >= 0.0 && w <= m->spec.ratings.max_speed_rad_s && t <= row->t_max + tol &&
+           t >= -row->t_min - tol;
+}
+
+/* A physical model's table at cell (i, j), weights (u, v): the loss and the inverter's inputs
+ * (the current and modulation index from their squares where the table holds those). */
+static inline void drive_at(const mot_model *m, size_t i, size_t j, double u, double v,
+                            mot_drive *out)
+{
+    double q[MOT_DRIVE_N];
+    bilinear_drive(m->drive, m->nt, i, j, u, v, q);
+    const bool sq = m->ops->drive_from_squares;
+    out->loss_w = q[0];
+    out->current_peak_a = sq ? sqrt(ev_fmax(q[1], 0.0)) : q[1];
+    out->modulation_index = sq ? sqrt(ev_fmax(q[2], 0.0)) : q[2];
+    out->power_factor = ev_fmax(ev_fmin(q[3], 1.0), -1.0);
+    out->inverter_active = true;
+}
+
 /* mot_eval on a row, with the loss split into its parts when split (else they stay 0). */
 static inline __attribute__((always_inline)) ev_status eval_row(const mot_model *m,
                                                                 const mot_row *row,
@@ -620,10 +644,8 @@ static inline __attribute__((always_inline)) ev_status eval_row(const mot_model 
                                                                 mot_point *out, ev_err *err)
 {
     const double w = row->w, t = torque_nm;
-    const double tol = 1e-9 * m->spec.ratings.peak_torque_nm;
     const double t_max = row->t_max, t_min = row->t_min;
-    if (!(w >= 0.0 && w <= m->spec.ratings.max_speed_rad_s) ||
-        !(t <= t_max + tol && t >= -t_min - tol))
+    if (!row_within(m, row, t))
         return ev_err_set(err, EV_ERANGE, "torque_nm",
                           "operating point %.1f N m at %.1f rad/s "
                           "is outside the motor envelope",
@@ -657,16 +679,15 @@ static inline __attribute__((always_inline)) ev_status eval_row(const mot_model 
         return EV_OK;
     }
     /* a physical model's: written in place, every field */
-    double q[MOT_DRIVE_N];
-    bilinear_drive(m->drive, m->nt, i, j, u, v, q);
-    out->loss_w = q[0];
+    mot_drive md;
+    drive_at(m, i, j, u, v, &md);
+    out->loss_w = md.loss_w;
     out->iron_w = split ? bilinear(m->fe, m->nt, i, j, u, v) : 0.0;
     out->mech_w = split ? (1 - u) * m->mech[i] + u * m->mech[i + 1] : 0.0;
-    out->copper_w = split ? ev_fmax(q[0] - out->iron_w - out->mech_w, 0.0) : 0.0;
-    const bool sq = m->ops->drive_from_squares;
-    out->current_peak_a = sq ? sqrt(ev_fmax(q[1], 0.0)) : q[1];
-    out->modulation_index = sq ? sqrt(ev_fmax(q[2], 0.0)) : q[2];
-    out->power_factor = ev_fmax(ev_fmin(q[3], 1.0), -1.0);
+    out->copper_w = split ? ev_fmax(md.loss_w - out->iron_w - out->mech_w, 0.0) : 0.0;
+    out->current_peak_a = md.current_peak_a;
+    out->modulation_index = md.modulation_index;
+    out->power_factor = md.power_factor;
     out->inverter_active = true;
     out->feasible = true;
     return EV_OK;
@@ -690,22 +711,12 @@ ev_status mot_eval_row_drive(const mot_model *m, const mot_row *row, double torq
                              mot_drive *out, ev_err *err)
 {
     if (m->spec.kind == MOT_LOSS_PHYSICAL && m->ops->tabulated) { /* eval_row's path for it */
-        const double w = row->w, t = torque_nm;
-        const double tol = 1e-9 * m->spec.ratings.peak_torque_nm;
         size_t j;
         double v;
-        if (!(w >= 0.0 && w <= m->spec.ratings.max_speed_rad_s) ||
-            !(t <= row->t_max + tol && t >= -row->t_min - tol) || !row->in_table ||
-            !locate_torque(m, t + row->t_shift, &j, &v))
+        if (!row_within(m, row, torque_nm) || !row->in_table ||
+            !locate_torque(m, torque_nm + row->t_shift, &j, &v))
             return eval_row(m, row, torque_nm, false, &(mot_point){0}, err); /* its error */
-        double q[MOT_DRIVE_N];
-        bilinear_drive(m->drive, m->nt, row->i, j, row->u, v, q);
-        const bool sq = m->ops->drive_from_squares;
-        out->loss_w = q[0];
-        out->current_peak_a = sq ? sqrt(ev_fmax(q[1], 0.0)) : q[1];
-        out->modulation_index = sq ? sqrt(ev_fmax(q[2], 0.0)) : q[2];
-        out->power_factor = ev_fmax(ev_fmin(q[3], 1.0), -1.0);
-        out->inverter_active = true;
+        drive_at(m, row->i, j, row->u, v, out);
         return EV_OK;
     }
     mot_point p;

@@ -99,30 +99,28 @@ static void im_solve(const mot_model *m, double w, double torque_nm, double *hin
     if (fabs(c.t_em) > 0.0) {
         bool done = false;
         const bool first = hint && hint[1] != 1.0; /* a row's first node: no neighbour yet */
-        if (first && hint[H_ROW_KNOWN] == 1.0) {
-            /* the last row's first node's flux: the same torque node a speed step away */
-            double fx;
-            done = ev_min_near(im_objective, &c, hint[H_ROW_X], 1e-2, 4e-2, lo, hi, 1e-6, &x, &fx);
-            if (!done) { /* Brent near it, as below */
-                const double a = ev_fmax(lo, hint[H_ROW_X] - 0.1);
-                const double b = ev_fmin(hi, hint[H_ROW_X] + 0.1);
-                x = ev_brent_min(im_objective, &c, a, b, 1e-6, NULL);
-                done = (x - a > 1e-6 || a == lo) && (b - x > 1e-6 || b == hi);
-            }
-        }
+        double from = 0.0, centre = 0.0, h = 0.0;  /* the parabolas' start and first step */
         if (hint && hint[1] == 1.0) {
             /* the last two nodes' fluxes (hint[2], hint[3]: the one before, where known) say
              * where this one's is, to about their step: successive parabolas from there (most
              * nodes: five evaluations, against fifteen of a bracketing search) */
             const double step = hint[3] == 1.0 ? hint[0] - hint[2] : 0.0;
-            const double h = ev_fmax(2e-3, fabs(step));
-            double fx;
-            done = ev_min_near(im_objective, &c, hint[0] + step, h, 4.0 * h, lo, hi, 1e-6, &x, &fx);
+            h = ev_fmax(2e-3, fabs(step));
+            centre = hint[0];
+            from = hint[0] + step;
+        } else if (first && hint[H_ROW_KNOWN] == 1.0) {
+            /* the last row's first node's flux: the same torque node a speed step away */
+            h = 1e-2;
+            centre = from = hint[H_ROW_X];
         }
-        if (!done && hint && hint[1] == 1.0) {
-            const double a = ev_fmax(lo, hint[0] - 0.1), b = ev_fmin(hi, hint[0] + 0.1);
-            x = ev_brent_min(im_objective, &c, a, b, 1e-6, NULL);
-            done = (x - a > 1e-6 || a == lo) && (b - x > 1e-6 || b == hi);
+        if (h > 0.0) {
+            double fx;
+            done = ev_min_near(im_objective, &c, from, h, 4.0 * h, lo, hi, 1e-6, &x, &fx);
+            if (!done) {
+                const double a = ev_fmax(lo, centre - 0.1), b = ev_fmin(hi, centre + 0.1);
+                x = ev_brent_min(im_objective, &c, a, b, 1e-6, NULL);
+                done = (x - a > 1e-6 || a == lo) && (b - x > 1e-6 || b == hi);
+            }
         }
         if (!done)
             x = ev_brent_min(im_objective, &c, lo, hi, 1e-6, NULL);

@@ -484,13 +484,13 @@ static void tabulation_error_stays_within_its_documented_bound(void)
          * its table's zero column on the V's point at zero electromagnetic torque; 2.3e-2 with
          * the column at zero shaft torque); at most 19 W (PMSM), 20 W (IM) */
         CHECK(rel[n / 2] < 1e-3);
-        CHECK(rel[n * 99 / 100] < 0.005);                   /* the speed issue's 0.5 % */
-        CHECK(worst_abs < 0.0004 * s.ratings.peak_power_w); /* 32 W */
+        CHECK(rel[n * 99 / 100] < 0.005); /* the speed issue's 0.5 % */
+        CHECK(worst_abs <
+              (tech == MOT_PMSM ? 0.0004 : 0.0003) * s.ratings.peak_power_w); /* 32, 24 W */
         /* the inverter's loss through the table's current, modulation index and power factor:
          * measured p99 5.8e-3, at most 14 W (PMSM), 2.3e-3 and 11 W (IM; 1.3e-3 and 2.2 W on
-         * 121 x 121; p99 0.35 and 67 W when
-         * its table interpolated the current and modulation index themselves: they grow as the
-         * square root of the torque from its zero column) */
+         * 121 x 121; p99 0.35 and 67 W when its table interpolated the current and modulation
+         * index themselves: they grow as the square root of the torque from its zero column) */
         CHECK(rel_inv[n * 99 / 100] < 0.01);
         CHECK(worst_inv < 0.0003 * s.ratings.peak_power_w); /* 24 W */
         mot_model_free(m);
