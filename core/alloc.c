@@ -414,9 +414,53 @@ typedef struct r_known {
     double ed, primary;
 } r_known;
 
+/* Whether the end cell of a scan of [lo, hi] whose best point is its end (best_k 0 or SCAN_N;
+ * the scan's losses scan[]) may hold a lower loss inside, for Brent's method to refine, and the
+ * lowest point it looked at there (*r_in, *l_in). Three looks, each sending the cell to Brent
+ * where its loss is below the end's: next to the end (within Brent's tolerance: the loss can fall
+ * steeply away from an end that an axle's envelope or a cap sets), the cell's middle, and where
+ * the parabola through the middle and the next two scan points (the loss inside the interval,
+ * smooth there where the end's own may jump: an axle idle at exactly zero torque) says a lower
+ * loss could be. Two or three evaluations where the end is the cell's minimum, as at light load
+ * where one axle alone wins, instead of Brent's 14 (docs/allocation.md). */
+_Static_assert(SCAN_N >= 2, "an end cell's parabola reads two scan points beyond it");
+static bool end_cell_dips(const r_ctx *c, double lo, double hi, int best_k, const double *scan,
+                          double *r_in, double *l_in)
+{
+    const int s = best_k == 0 ? 1 : -1;
+    const double h = (hi - lo) / SCAN_N, e = best_k == 0 ? lo : hi, l_e = scan[best_k];
+    *r_in = e + s * ev_fmin(R_TOL, 0.25 * h); /* next to the end */
+    *l_in = loss_at(c, *r_in);
+    if (!(*l_in >= l_e))
+        return true;
+    const double r_m = e + s * 0.5 * h, l_m = loss_at(c, r_m);
+    if (l_m < *l_in) {
+        *r_in = r_m;
+        *l_in = l_m;
+    }
+    if (!(l_m >= l_e))
+        return true;
+    /* in t = |r - e| / h: the middle at 0.5, the scan's next points at 1 and 2 */
+    const double f1 = scan[best_k + s], f2 = scan[best_k + 2 * s];
+    const double d01 = (f1 - l_m) / 0.5, d12 = f2 - f1, curv = (d12 - d01) / 1.5;
+    const double t_v = curv > 0.0 ? ev_fmin(ev_fmax(0.75 - 0.5 * d01 / curv, 0.0), 1.0) : 0.0;
+    const double p_v = l_m + d01 * (t_v - 0.5) + curv * (t_v - 0.5) * (t_v - 1.0);
+    const double p_0 = l_m - 0.5 * d01 + 0.5 * curv; /* at the end itself */
+    if (p_v >= l_e && p_0 >= l_e)
+        return false;
+    const double t = ev_fmax(p_0 < p_v ? 0.0 : t_v, 1.0 / 16.0), r = e + s * t * h;
+    const double l = loss_at(c, r);
+    if (l < *l_in) {
+        *r_in = r;
+        *l_in = l;
+    }
+    return !(l >= l_e);
+}
+
 /* Global minimum on [lo, hi]: scan, keep ED and SA, refine between the best scan point's
- * neighbours by Brent's method (about 18 evaluations: through tabulated motor maps the loss is
- * only piecewise smooth in r, so parabolic steps help less than on a smooth function). */
+ * neighbours by Brent's method (about 14 evaluations: through tabulated motor maps the loss is
+ * only piecewise smooth in r, so parabolic steps help less than on a smooth function); where the
+ * best is an end of the interval, only where end_cell_dips finds the end cell may hold less. */
 
 static double minimise(const r_ctx *c, double lo, double hi, double *loss_out, r_known *known)
 {
@@ -432,8 +476,10 @@ static double minimise(const r_ctx *c, double lo, double hi, double *loss_out, r
     const double r1 = ev_fmin(ev_fmax(alloc_single_axle_r(c->v), lo), hi);
     double l_ed = NAN, l1 = NAN;
     int best_k = 0;
+    double scan[SCAN_N + 1];
     for (int k = 0; k <= SCAN_N; k++) {
         const double r = lo + (hi - lo) * k / SCAN_N, l = loss_at(c, r);
+        scan[k] = l;
         l_ed = r == 0.5 ? l : l_ed;
         l1 = r == r1 ? l : l1;
         if (l < best_l) {
@@ -444,11 +490,19 @@ static double minimise(const r_ctx *c, double lo, double hi, double *loss_out, r
     }
     const double a = lo + (hi - lo) * (best_k > 0 ? best_k - 1 : 0) / SCAN_N;
     const double b = lo + (hi - lo) * (best_k < SCAN_N ? best_k + 1 : SCAN_N) / SCAN_N;
-    double l_refined;
-    const double r_refined = ev_brent_min(loss_fn, c, a, b, R_TOL, &l_refined);
-    if (l_refined < best_l) {
-        best_l = l_refined;
-        best_r = r_refined;
+    double r_in = best_r, l_in = HUGE_VAL; /* an end cell's points looked at inside */
+    if (best_k > 0 && best_k < SCAN_N ? true
+                                      : end_cell_dips(c, lo, hi, best_k, scan, &r_in, &l_in)) {
+        double l_refined;
+        const double r_refined = ev_brent_min(loss_fn, c, a, b, R_TOL, &l_refined);
+        if (l_refined < best_l) {
+            best_l = l_refined;
+            best_r = r_refined;
+        }
+    }
+    if (l_in < best_l) {
+        best_l = l_in;
+        best_r = r_in;
     }
     if (0.5 >= lo && 0.5 <= hi) {
         if (isnan(l_ed))

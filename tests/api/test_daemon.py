@@ -479,7 +479,9 @@ def test_sigterm_deadline():
     p = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     def call(method, path, body=None):
         return call_port(port, method, path, body, timeout=120)
-    slow = {"preset": "quad-suv", "cycle": "wltc_class3b", "options": {"model": "forward"}, "strategies": ["OPT"]}
+    # about 0.8 s each (2026-12): twelve on one worker are far from done at the 3 s deadline
+    slow = {"preset": "quad-suv", "cycle": "wltc_class3b", "options": {"model": "forward", "dt_s": 0.002},
+            "strategies": ["OPT"]}
     st, job = call("POST", "/api/v1/jobs", {"specs": [slow] * 20})
     res = []
     threads = [threading.Thread(target=lambda: res.append(call("POST", "/api/v1/simulate", slow)[0])) for _ in range(12)]

@@ -223,10 +223,11 @@ def test_kill_9_during_a_job():
 # ---------------------------------------------------------------- the per-request time budget
 def test_time_budget():
     d = Daemon("", workers=1, extra=["--budget-s", "0.2"])
-    # work well past the budget (18 designs sized and simulated on two cycles: about 0.5 s here)
+    # work well past the budget (36 designs sized and simulated on three cycles: about 0.5 s here
+    # in 2026-12; 18 on two took 0.18 s once OPT took fewer evaluations)
     sweep = {"base": {"preset": "quad-suv"}, "requirements": {"accel_0_100_s": 8},
-             "sweep": {"ratios": [9, 10.5, 12], "technologies": ["pmsm", "im", "srm"],
-                       "front_power_shares": [0.3, 0.5], "cycles": ["sc03", "udds"]}}
+             "sweep": {"ratios": [8, 9, 10.5, 12], "technologies": ["pmsm", "im", "srm"],
+                       "front_power_shares": [0.3, 0.5, 0.7], "cycles": ["sc03", "udds", "wltc_class3b"]}}
     answers = []
 
 

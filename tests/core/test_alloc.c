@@ -390,6 +390,33 @@ static void asymmetric_quadratic_losses_split_at_a_r_over_the_sum(void)
     dt_model_free(r);
 }
 
+/* An optimum inside the scan's cell at an end of [0, 1] (the scan's best point is that end):
+ * a_f = 0.24, a_r = 0.01 put it at r* = a_r / (a_f + a_r) = 0.04 (the first cell is [0, 1/12]),
+ * losing a_f a_r / (a_f + a_r) T^2 = 0.0096 T^2 against the rear alone's 0.01 T^2; the
+ * drivetrains swapped, at 0.96 in the last cell. */
+static void an_optimum_in_the_end_cell_of_the_scan_is_found(void)
+{
+    static const double lossy[][3] = {{0, 2, 0.24}}, good[][3] = {{0, 2, 0.01}};
+    static const double no_idle[][2] = {{0, 0.0}};
+    dt_model *a = poly_dt(lossy, 1, no_idle, 1), *b = poly_dt(good, 1, no_idle, 1);
+    for (int swap = 0; swap < 2; swap++) {
+        alloc_vehicle v = swap ? pair(b, a) : pair(a, b);
+        v.front_ratio_min = 0.0;
+        v.primary = alloc_primary_auto(&v);
+        CHECK(v.primary == (swap ? ALLOC_FRONT : ALLOC_REAR));
+        const double r_opt = swap ? 0.96 : 0.04;
+        for (double tau = 30.0; tau < 500.0; tau *= 1.9) {
+            double r, l, l_alone;
+            CHECK(alloc_optimum(&v, 12.0, tau, 0.0, &r, &l, NULL) == EV_OK);
+            CHECK_NEAR_ABS(r, r_opt, 1e-4);
+            CHECK(alloc_side_loss(&v, 12.0, tau, swap ? 1.0 : 0.0, &l_alone, NULL) == EV_OK);
+            CHECK_NEAR_REL(l / l_alone, 0.96, 1e-7);
+        }
+    }
+    dt_model_free(a);
+    dt_model_free(b);
+}
+
 /* Identical drivetrains with an idle discount: r* jumps from 1 to 0.5 at tau_sw. The lookup
  * interpolates within a regime only, so just below tau_sw it says 1 and just above 0.5, where a
  * bilinear blend across the jump would give something in between. */
@@ -473,6 +500,7 @@ int main(void)
     braking_respects_stability_envelopes_battery_and_fade();
     traction_beyond_the_envelopes_is_capped();
     asymmetric_quadratic_losses_split_at_a_r_over_the_sum();
+    an_optimum_in_the_end_cell_of_the_scan_is_found();
     the_map_lookup_does_not_interpolate_across_the_switching_line();
     braking_caps_follow_r13h_annex_5();
     a_wheel_cap_moves_torque_to_the_other_axle();
