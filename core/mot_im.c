@@ -68,8 +68,10 @@ static double im_torque_shift(const mot_model *m, double w)
 }
 
 /* im_solve's hint (MOT_HINT_N): [0] the last node's log i_d, [1] 1 where known, [2] and [3]
- * the one before's; the row's first node's log i_d and 1 where known, for the next row. */
-enum { H_ROW_X = 4, H_ROW_KNOWN = 5 };
+ * the one before's; the row's first node's log i_d and 1 where known, for the next row; the last
+ * node's electromagnetic torque. */
+enum { H_ROW_X = 4, H_ROW_KNOWN = 5, H_T_EM = 6 };
+_Static_assert(H_T_EM < MOT_HINT_N, "im_solve's hint fits");
 
 /* A row's start: only the last row's first node is kept. */
 static void im_next_row(double *hint)
@@ -104,7 +106,12 @@ static void im_solve(const mot_model *m, double w, double torque_nm, double *hin
             /* the last two nodes' fluxes (hint[2], hint[3]: the one before, where known) say
              * where this one's is, to about their step: successive parabolas from there (most
              * nodes: five evaluations, against fifteen of a bracketing search) */
-            const double step = hint[3] == 1.0 ? hint[0] - hint[2] : 0.0;
+            /* one node known (a row's second): below the limits the loss-minimising i_d
+             * grows as the square root of the torque (copper losses balanced, T ~ i_d i_q) */
+            const double ratio = c.t_em / hint[H_T_EM];
+            const double step = hint[3] == 1.0                   ? hint[0] - hint[2]
+                                : ratio > 0.0 && isfinite(ratio) ? 0.5 * log(ratio)
+                                                                 : 0.0;
             h = ev_fmax(2e-3, fabs(step));
             centre = hint[0];
             from = hint[0] + step;
@@ -133,6 +140,7 @@ static void im_solve(const mot_model *m, double w, double torque_nm, double *hin
             hint[3] = hint[1];
             hint[0] = x;
             hint[1] = 1.0;
+            hint[H_T_EM] = c.t_em;
         }
     }
     im_state_at(&c, exp(x), &s);
