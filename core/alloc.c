@@ -461,7 +461,6 @@ static bool end_cell_dips(const r_ctx *c, double lo, double hi, int best_k, cons
  * neighbours by Brent's method (about 14 evaluations: through tabulated motor maps the loss is
  * only piecewise smooth in r, so parabolic steps help less than on a smooth function); where the
  * best is an end of the interval, only where end_cell_dips finds the end cell may hold less. */
-
 static double minimise(const r_ctx *c, double lo, double hi, double *loss_out, r_known *known)
 {
     double best_r = lo, best_l = HUGE_VAL;
@@ -491,8 +490,8 @@ static double minimise(const r_ctx *c, double lo, double hi, double *loss_out, r
     const double a = lo + (hi - lo) * (best_k > 0 ? best_k - 1 : 0) / SCAN_N;
     const double b = lo + (hi - lo) * (best_k < SCAN_N ? best_k + 1 : SCAN_N) / SCAN_N;
     double r_in = best_r, l_in = HUGE_VAL; /* an end cell's points looked at inside */
-    if (best_k > 0 && best_k < SCAN_N ? true
-                                      : end_cell_dips(c, lo, hi, best_k, scan, &r_in, &l_in)) {
+    const bool inside = best_k > 0 && best_k < SCAN_N;
+    if (inside || end_cell_dips(c, lo, hi, best_k, scan, &r_in, &l_in)) {
         double l_refined;
         const double r_refined = ev_brent_min(loss_fn, c, a, b, R_TOL, &l_refined);
         if (l_refined < best_l) {
