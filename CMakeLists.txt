@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.20)
 project(evtorque VERSION 0.1.0 LANGUAGES C CXX)
 
-set(EVTORQUE_MODEL_VERSION "9") # version of the physical model and its numerics; part of cache keys
+set(EVTORQUE_MODEL_VERSION "10") # version of the physical model and its numerics; part of cache keys
 option(EVTORQUE_WERROR "treat warnings as errors" ON)
 set(EVTORQUE_SANITIZE "" CACHE STRING "comma-separated sanitizers, e.g. address,undefined")
 

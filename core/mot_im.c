@@ -104,15 +104,18 @@ static void im_solve(const mot_model *m, double w, double torque_nm, double *hin
         double from = 0.0, centre = 0.0, h = 0.0;  /* the parabolas' start and first step */
         if (hint && hint[1] == 1.0) {
             /* the last two nodes' fluxes (hint[2], hint[3]: the one before, where known) say
-             * where this one's is, to about their step: successive parabolas from there (most
-             * nodes: five evaluations, against fifteen of a bracketing search) */
+             * where this one's is, to a fraction of their step: successive parabolas from there
+             * (most nodes: about five evaluations, against fifteen of a bracketing search) */
             /* one node known (a row's second): below the limits the loss-minimising i_d
              * grows as the square root of the torque (copper losses balanced, T ~ i_d i_q) */
             const double ratio = c.t_em / hint[H_T_EM];
             const double step = hint[3] == 1.0                   ? hint[0] - hint[2]
                                 : ratio > 0.0 && isfinite(ratio) ? 0.5 * log(ratio)
                                                                  : 0.0;
-            h = ev_fmax(2e-3, fabs(step));
+            /* the parabolas' first step a fifth of the predicted one: the prediction is good
+             * to a fraction of its step (a full step: about 6 % more evaluations, and 46
+             * against 27 nodes a build to the bracket below) */
+            h = ev_fmax(2e-3, 0.2 * fabs(step));
             centre = hint[0];
             from = hint[0] + step;
         } else if (first && hint[H_ROW_KNOWN] == 1.0) {
