@@ -414,6 +414,19 @@ typedef struct r_known {
     double ed, primary;
 } r_known;
 
+_Static_assert(SCAN_N >= 2, "an end cell's parabola reads two scan points beyond it");
+
+/* The loss at r, kept in *r_in, *l_in where it is the lowest looked at so far. */
+static double look(const r_ctx *c, double r, double *r_in, double *l_in)
+{
+    const double l = loss_at(c, r);
+    if (l < *l_in) {
+        *r_in = r;
+        *l_in = l;
+    }
+    return l;
+}
+
 /* Whether the end cell of a scan of [lo, hi] whose best point is its end (best_k 0 or SCAN_N;
  * the scan's losses scan[]) may hold a lower loss inside, for Brent's method to refine, and the
  * lowest point it looked at there (*r_in, *l_in). Three looks, each sending the cell to Brent
@@ -423,21 +436,14 @@ typedef struct r_known {
  * smooth there where the end's own may jump: an axle idle at exactly zero torque) says a lower
  * loss could be. Two or three evaluations where the end is the cell's minimum, as at light load
  * where one axle alone wins, instead of Brent's 14 (docs/allocation.md). */
-_Static_assert(SCAN_N >= 2, "an end cell's parabola reads two scan points beyond it");
 static bool end_cell_dips(const r_ctx *c, double lo, double hi, int best_k, const double *scan,
                           double *r_in, double *l_in)
 {
     const int s = best_k == 0 ? 1 : -1;
     const double h = (hi - lo) / SCAN_N, e = best_k == 0 ? lo : hi, l_e = scan[best_k];
-    *r_in = e + s * ev_fmin(R_TOL, 0.25 * h); /* next to the end */
-    *l_in = loss_at(c, *r_in);
-    if (!(*l_in >= l_e))
+    if (!(look(c, e + s * ev_fmin(R_TOL, 0.25 * h), r_in, l_in) >= l_e)) /* next to the end */
         return true;
-    const double r_m = e + s * 0.5 * h, l_m = loss_at(c, r_m);
-    if (l_m < *l_in) {
-        *r_in = r_m;
-        *l_in = l_m;
-    }
+    const double l_m = look(c, e + s * 0.5 * h, r_in, l_in);
     if (!(l_m >= l_e))
         return true;
     /* in t = |r - e| / h: the middle at 0.5, the scan's next points at 1 and 2 */
@@ -448,13 +454,8 @@ static bool end_cell_dips(const r_ctx *c, double lo, double hi, int best_k, cons
     const double p_0 = l_m - 0.5 * d01 + 0.5 * curv; /* at the end itself */
     if (p_v >= l_e && p_0 >= l_e)
         return false;
-    const double t = ev_fmax(p_0 < p_v ? 0.0 : t_v, 1.0 / 16.0), r = e + s * t * h;
-    const double l = loss_at(c, r);
-    if (l < *l_in) {
-        *r_in = r;
-        *l_in = l;
-    }
-    return !(l >= l_e);
+    const double t = ev_fmax(p_0 < p_v ? 0.0 : t_v, 1.0 / 16.0);
+    return !(look(c, e + s * t * h, r_in, l_in) >= l_e);
 }
 
 /* Global minimum on [lo, hi]: scan, keep ED and SA, refine between the best scan point's

@@ -105,9 +105,10 @@ static void im_solve(const mot_model *m, double w, double torque_nm, double *hin
         if (hint && hint[1] == 1.0) {
             /* the last two nodes' fluxes (hint[2], hint[3]: the one before, where known) say
              * where this one's is, to a fraction of their step: successive parabolas from there
-             * (most nodes: about five evaluations, against fifteen of a bracketing search) */
-            /* one node known (a row's second): below the limits the loss-minimising i_d
-             * grows as the square root of the torque (copper losses balanced, T ~ i_d i_q) */
+             * (most nodes: about five evaluations, against fifteen of a bracketing search); with
+             * one node known (a row's second), the square-root law: below the limits the
+             * loss-minimising i_d grows as the root of the torque (T ~ i_d i_q, copper losses
+             * balanced) */
             const double ratio = c.t_em / hint[H_T_EM];
             const double step = hint[3] == 1.0                   ? hint[0] - hint[2]
                                 : ratio > 0.0 && isfinite(ratio) ? 0.5 * log(ratio)
