@@ -97,9 +97,10 @@ ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s,
 
 #define SIM_STRATEGIES_MAX 16
 /* Run a cycle with n strategies s[0..n-1] (n <= SIM_STRATEGIES_MAX) into out[0..n-1], each
- * result the one sim_run gives, with traces[i] for s[i] (traces itself may be NULL). The
- * backward model steps them together: what a step's strategies share (its demand, the wheel
- * caps, the drivetrains' rows) is worked out once per step. The first error stops them all. */
+ * result the one sim_run gives, with traces[i] for s[i] (traces itself may be NULL). They are
+ * stepped together: what a step's strategies share (its demand, the wheel caps, the
+ * drivetrains' rows; the forward model's driver, whose force reads nothing a strategy decides)
+ * is worked out once per step. The first error stops them all. */
 ev_status sim_run_strategies(const sim_config *cfg, const cyc_trace *cyc, const alloc_strategy *s,
                              size_t n, sim_result *out, sim_trace *const *traces, ev_err *err);
 
