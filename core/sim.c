@@ -973,16 +973,21 @@ static ev_status check_run(const sim_config *cfg, const cyc_trace *cyc, alloc_st
     return EV_OK;
 }
 
+static ev_status run_stepped(const sim_config *const *cfg, const alloc_strategy *s, size_t n,
+                             const size_t *lead, const cyc_trace *cyc, sim_result *out,
+                             sim_trace *const *traces, ev_err *err);
+
 ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s, sim_result *out,
                   sim_trace *traces, ev_err *err)
 {
     const ev_status chk = check_run(cfg, cyc, s, err);
     if (chk != EV_OK)
         return chk;
+    if (cfg->forward) /* the forward model's one path, sim_run_strategies' */
+        return run_stepped(&cfg, &s, 1, NULL, cyc, out, &traces, err);
     sim_ctx c;
     ctx_init(&c, cfg, cyc, s, out);
-    const ev_status st = cfg->forward ? run_forward(&c, 1, cyc, &traces, err)
-                                      : run_backward(&c, 1, NULL, cyc, &traces, err);
+    const ev_status st = run_backward(&c, 1, NULL, cyc, &traces, err);
     if (st != EV_OK)
         return st;
     ctx_finish(&c);

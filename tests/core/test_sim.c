@@ -399,9 +399,11 @@ static void a_yaw_moment_costs_energy_and_keeps_the_ledger_closed(void)
 
 /* Strategies stepped together (sim_run_strategies) give bit for bit what each gives alone, traces
  * included: straight, with a yaw moment (two sides), near an empty pack (the battery limits) and
- * in the forward model. Stepped together they share the motor halves of their evaluations at
- * each step (alloc_rows: CA splitting as ED or SA, OPT or ICA at an end of r), each with the
- * inverter at its own DC link; alone they evaluate every point whole. */
+ * in the forward model, traced (the general step) and untraced (the lean one, each strategy's
+ * driver the same: its force reads nothing a strategy decides). Stepped together they share
+ * the motor halves of their evaluations at each step (alloc_rows: CA splitting as ED or SA,
+ * OPT or ICA at an end of r), each with the inverter at its own DC link; alone they evaluate
+ * every point whole. */
 static void strategies_stepped_together_give_what_each_gives_alone(void)
 {
     car c;
@@ -412,10 +414,11 @@ static void strategies_stepped_together_give_what_each_gives_alone(void)
         yaw[k] = 600.0 * sin(0.07 * (double)k);
     const alloc_strategy s[] = {ALLOC_ED, ALLOC_SA, ALLOC_CA, ALLOC_ICA, ALLOC_OPT};
     enum { NS = sizeof s / sizeof s[0] };
-    for (int variant = 0; variant < 4; variant++) {
+    for (int variant = 0; variant < 5; variant++) {
         c.cfg.yaw_moment_nm = variant == 1 ? yaw : NULL;
         c.cfg.soc_initial = variant == 2 ? 0.06 : 0.9; /* soc_min 0.05: limits bind */
-        c.cfg.forward = variant == 3;
+        c.cfg.forward = variant >= 3;
+        const bool untraced = variant == 4;
         const size_t n = sim_step_count(&c.cfg, u) + 1;
         double *buf = calloc(2 * NS * 4 * n, sizeof *buf);
         sim_trace t[2][NS];
@@ -427,14 +430,20 @@ static void strategies_stepped_together_give_what_each_gives_alone(void)
                     .front_nm = b, .rear_nm = b + n, .battery_w = b + 2 * n, .soc = b + 3 * n};
                 tp[i] = &t[1][i];
             }
-        sim_result alone[NS], together[NS];
-        for (int i = 0; i < NS; i++)
+        sim_result alone[NS], together[NS], lean[NS];
+        for (int i = 0; i < NS; i++) {
             CHECK(sim_run(&c.cfg, u, s[i], &alone[i], &t[0][i], NULL) == EV_OK);
-        CHECK(sim_run_strategies(&c.cfg, u, s, NS, together, tp, NULL) == EV_OK);
+            CHECK(sim_run(&c.cfg, u, s[i], &lean[i], NULL, NULL) == EV_OK);
+            CHECK(memcmp(&alone[i], &lean[i], sizeof alone[i]) == 0);
+        }
+        CHECK(sim_run_strategies(&c.cfg, u, s, NS, together, untraced ? NULL : tp, NULL) == EV_OK);
         for (int i = 0; i < NS; i++) {
             CHECK(memcmp(&alone[i], &together[i], sizeof alone[i]) == 0);
-            CHECK(memcmp(t[0][i].front_nm, t[1][i].front_nm, 4 * n * sizeof *buf) == 0);
+            CHECK(untraced || memcmp(t[0][i].front_nm, t[1][i].front_nm, 4 * n * sizeof *buf) == 0);
         }
+        if (variant >= 3) /* each strategy's driver the same */
+            CHECK(alone[0].speed_error_rms_m_s > 0.0 &&
+                  alone[0].speed_error_rms_m_s == alone[NS - 1].speed_error_rms_m_s);
         if (variant == 2)
             CHECK(alone[0].soc_min_reached);
         free(buf);
