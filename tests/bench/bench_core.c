@@ -205,6 +205,17 @@ static double bench_sim(const char *preset)
     printf("forward model at 0.01 s (180 000 steps), ICA, %s: %.1f ms (goal <= 10 ms)\n", preset,
            (now_s() - t0) * 1e3);
     sink += r.terminal_j;
+    /* a forward request's four map strategies, stepped together (one driver: its force reads
+     * nothing a strategy decides) */
+    const alloc_strategy four[] = {ALLOC_ED, ALLOC_SA, ALLOC_CA, ALLOC_ICA};
+    sim_result r4[4];
+    t0 = now_s();
+    sim_run_strategies(&cfg, w, four, 4, r4, NULL, NULL);
+    const double ms4 = (now_s() - t0) * 1e3;
+    printf("forward model at 0.01 s, ED SA CA ICA stepped together, %s: %.1f ms (%.1f ms a "
+           "strategy)\n",
+           preset, ms4, ms4 / 4);
+    sink += r4[3].terminal_j;
     /* a whole request: decode, drivetrain models, maps, five strategies, JSON */
     t0 = now_s();
     const int reps = 5;
