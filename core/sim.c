@@ -658,6 +658,11 @@ static double grade_at(const cyc_trace *cyc, size_t k)
     return cyc->grade_rad ? 0.5 * (cyc->grade_rad[k] + cyc->grade_rad[k + 1]) : 0.0;
 }
 
+static double yaw_at(const sim_config *cfg, size_t k)
+{
+    return cfg->yaw_moment_nm ? 0.5 * (cfg->yaw_moment_nm[k] + cfg->yaw_moment_nm[k + 1]) : 0.0;
+}
+
 /* A step of n runs that take lean steps (lean_runs; their demands d[lead_of[i]] worked out):
  * every run's allocation, then every run's battery and ledger, as run_backward's. Kept out of
  * line: run_backward's general loop, inlined in it, stays as the inliner sees it without. */
@@ -690,133 +695,95 @@ static bool same_rows(const sim_ctx *a, const sim_ctx *b)
            a->v_dt_max == b->v_dt_max;
 }
 
-/* How n runs stepped together share a step's work: the runs of one configuration (lead_of[i],
- * the first of them) its demand; a lead whose drivetrain models another lead's are (two cars
- * that differ in what the rows do not read, as a batch's masses) that lead's rows (rows_of),
- * where neither keeps the motor halves of several runs in them; lean: every run takes lean
- * steps (lean_runs). */
-typedef struct run_plan {
-    size_t n;
-    size_t lead_of[SIM_STRATEGIES_MAX], runs_of[SIM_STRATEGIES_MAX], rows_of[SIM_STRATEGIES_MAX];
-    bool lean;
-} run_plan;
-
-/* The plan of runs c[0..n-1] with leads lead (NULL: all c[0]'s) and traces t (t may be NULL). */
-static void plan_init(const sim_ctx *c, size_t n, const size_t *lead, sim_trace *const *t,
-                      run_plan *p)
+/* Every run's allocation of a step on the general path (the demand of run i d[lead_of[i]]), then
+ * every run's battery and ledger: each run's battery is a chain from step to step (the DC link
+ * and SOC its allocation waits on), and side by side the processor overlaps them. Traces t
+ * (NULL: none) take sample k at time and speed v, as the step starts; o[i] what run i's step
+ * did, for its trace. */
+static inline ev_status general_steps(sim_ctx *c, size_t n, const size_t *lead_of, step_demand *d,
+                                      step_out *o, sim_trace *const *t, size_t k, double time,
+                                      double v, ev_err *err)
 {
-    *p = (run_plan){.n = n, .lean = lean_runs(c, n, t)};
-    for (size_t i = 0; i < n; i++) {
-        p->lead_of[i] = lead ? lead[i] : 0;
-        p->runs_of[p->lead_of[i]]++;
-    }
-    for (size_t i = 0; i < n; i++) {
-        p->rows_of[i] = i;
-        for (size_t h = 0; h < i && p->rows_of[i] == i; h++)
-            if (p->lead_of[h] == h && p->runs_of[h] == 1 && p->runs_of[i] == 1 &&
-                same_rows(&c[h], &c[i]))
-                p->rows_of[i] = h;
-    }
-}
-
-/* Where a step lies: from speed v0 to v1 over dt on grade, and the point of its yaw moment in
- * the cycle: between samples seg and seg + 1 at weight u, or (mid) their mean. */
-typedef struct step_at {
-    double v0, v1, dt, grade;
-    size_t seg;
-    double u;
-    bool mid;
-} step_at;
-
-static double yaw_in(const sim_config *cfg, const step_at *at)
-{
-    const double *y = cfg->yaw_moment_nm;
-    if (!y)
-        return 0.0;
-    return at->mid ? 0.5 * (y[at->seg] + y[at->seg + 1])
-                   : y[at->seg] + at->u * (y[at->seg + 1] - y[at->seg]);
-}
-
-/* The per-step state of runs stepped together: each lead's demand, each run's sides, discharge
- * limit and what its step did (for its trace). */
-typedef struct run_steps {
-    step_demand d[SIM_STRATEGIES_MAX];
     sides sd[SIM_STRATEGIES_MAX];
     double p_dis[SIM_STRATEGIES_MAX];
-    step_out o[SIM_STRATEGIES_MAX];
-} run_steps;
-
-/* One step of the runs of plan p at at: each lead's demand worked out once and booked, then
- * every run's allocation, then every run's battery and ledger: each run's battery is a chain
- * from step to step (the DC link and SOC its allocation waits on), and side by side the
- * processor overlaps them. Traces t (NULL: none) take sample k at time and speed v_trace, as
- * the step starts. */
-static ev_status step_runs(sim_ctx *c, const run_plan *p, const step_at *at, run_steps *w,
-                           sim_trace *const *t, size_t k, double time, double v_trace, ev_err *err)
-{
-    const size_t n = p->n;
-    for (size_t g = 0; g < n; g++) {
-        if (p->lead_of[g] != g)
-            continue;
-        demand_at(&c[g], at->v0, at->v1, at->dt, at->grade, yaw_in(c[g].cfg, at),
-                  p->rows_of[g] != g ? &w->d[p->rows_of[g]] : NULL, &w->d[g]);
-        w->d[g].rows.keep = p->runs_of[g] > 1; /* the runs' evaluations at the step's speed
-                                                  share their motor halves (alloc_rows) */
-        vehicle_book(&c[g], &w->d[g], c[g].res);
-    }
-    if (p->lean)
-        return lean_steps(c, n, p->lead_of, w->d, err);
     for (size_t i = 0; i < n; i++) {
-        const ev_status st = step_alloc(&c[i], &w->d[p->lead_of[i]], &w->sd[i], &w->p_dis[i], err);
+        const ev_status st = step_alloc(&c[i], &d[lead_of[i]], &sd[i], &p_dis[i], err);
         if (st != EV_OK)
             return st;
     }
     for (size_t i = 0; i < n; i++) {
         sim_trace *ti = t ? t[i] : NULL;
-        trace_put(ti, k, time, v_trace, &w->o[i], &c[i].bat);
-        const ev_status st = step_finish(&c[i], &w->d[p->lead_of[i]], &w->sd[i], w->p_dis[i],
-                                         ti ? &w->o[i] : NULL, err);
+        trace_put(ti, k, time, v, &o[i], &c[i].bat);
+        const ev_status st =
+            step_finish(&c[i], &d[lead_of[i]], &sd[i], p_dis[i], ti ? &o[i] : NULL, err);
         if (st != EV_OK)
             return st;
     }
     return EV_OK;
 }
 
-/* The runs' traces' last sample and step counts; each follower's vehicle books its lead's. */
-static void runs_end(sim_ctx *c, const run_plan *p, const run_steps *w, sim_trace *const *t,
-                     size_t k, double time, double v, size_t n_steps)
+/* The runs' last trace samples (k, at time and speed v) and step counts; a run whose lead
+ * (lead_of) booked the vehicle's side of its steps (vehicle_book) gets the lead's books. */
+static void runs_end(sim_ctx *c, size_t n, const size_t *lead_of, const step_out *o,
+                     sim_trace *const *t, size_t k, double time, double v, size_t n_steps)
 {
-    for (size_t i = 0; i < p->n; i++) {
-        trace_put(t ? t[i] : NULL, k, time, v, &w->o[i], &c[i].bat);
+    for (size_t i = 0; i < n; i++) {
+        trace_put(t ? t[i] : NULL, k, time, v, &o[i], &c[i].bat);
         c[i].res->n_steps = n_steps;
-        if (p->lead_of[i] != i) /* vehicle_book booked its lead's */
-            vehicle_copy(c[i].res, c[p->lead_of[i]].res);
+        if (lead_of[i] != i)
+            vehicle_copy(c[i].res, c[lead_of[i]].res);
     }
 }
 
-/* The backward model for n runs stepped together (c[i], traces t[i]; t may be NULL; lead: as
- * run_plan's, NULL: all c[0]'s) over the cycle's samples. */
+/* The backward model for n runs stepped together (c[i], traces t[i]; t may be NULL): the runs
+ * of one configuration (lead[i], the first of them) share each step's demand, worked out once
+ * (lead NULL: all of c[0]'s); every run's allocation of a step, then every run's battery and
+ * ledger: each run's battery is a chain from step to step (the DC link and SOC its allocation
+ * waits on), and side by side the processor overlaps them. */
 static ev_status run_backward(sim_ctx *c, size_t n, const size_t *lead, const cyc_trace *cyc,
                               sim_trace *const *t, ev_err *err)
 {
-    run_plan plan;
-    plan_init(c, n, lead, t, &plan);
-    run_steps w;
-    memset(w.o, 0, sizeof w.o);
+    step_out o[SIM_STRATEGIES_MAX] = {{0}};
+    step_demand d[SIM_STRATEGIES_MAX];
+    const bool lean = lean_runs(c, n, t);
+    size_t lead_of[SIM_STRATEGIES_MAX], runs_of[SIM_STRATEGIES_MAX] = {0};
+    for (size_t i = 0; i < n; i++) {
+        lead_of[i] = lead ? lead[i] : 0;
+        runs_of[lead_of[i]]++;
+    }
+    /* the first lead with the same drivetrain models: its rows are this lead's too (two cars
+     * that differ in what the rows do not read, as a batch's masses), where neither keeps the
+     * motor halves of several runs in them */
+    size_t rows_of[SIM_STRATEGIES_MAX];
+    for (size_t i = 0; i < n; i++) {
+        rows_of[i] = i;
+        for (size_t h = 0; h < i && rows_of[i] == i; h++)
+            if (lead_of[h] == h && runs_of[h] == 1 && runs_of[i] == 1 && same_rows(&c[h], &c[i]))
+                rows_of[i] = h;
+    }
     for (size_t k = 0; k + 1 < cyc->n; k++) {
-        const step_at at = {cyc->speed_m_s[k],
-                            cyc->speed_m_s[k + 1],
-                            cyc->time_s[k + 1] - cyc->time_s[k],
-                            grade_at(cyc, k),
-                            k,
-                            0.5,
-                            true};
+        const double dt = cyc->time_s[k + 1] - cyc->time_s[k];
+        for (size_t g = 0; g < n; g++) {
+            if (lead_of[g] != g)
+                continue;
+            demand_at(&c[g], cyc->speed_m_s[k], cyc->speed_m_s[k + 1], dt, grade_at(cyc, k),
+                      yaw_at(c[g].cfg, k), rows_of[g] != g ? &d[rows_of[g]] : NULL, &d[g]);
+            d[g].rows.keep = runs_of[g] > 1; /* the runs' evaluations at the step's speed share
+                                                their motor halves (alloc_rows) */
+            vehicle_book(&c[g], &d[g], c[g].res);
+        }
+        if (lean) {
+            const ev_status st = lean_steps(c, n, lead_of, d, err);
+            if (st != EV_OK)
+                return st;
+            continue;
+        }
         const ev_status st =
-            step_runs(c, &plan, &at, &w, t, k, cyc->time_s[k], cyc->speed_m_s[k], err);
+            general_steps(c, n, lead_of, d, o, t, k, cyc->time_s[k], cyc->speed_m_s[k], err);
         if (st != EV_OK)
             return st;
     }
-    runs_end(c, &plan, &w, t, cyc->n - 1, cyc->time_s[cyc->n - 1], cyc->speed_m_s[cyc->n - 1],
+    runs_end(c, n, lead_of, o, t, cyc->n - 1, cyc->time_s[cyc->n - 1], cyc->speed_m_s[cyc->n - 1],
              cyc->n - 1);
     return EV_OK;
 }
@@ -852,10 +819,10 @@ static ev_status run_forward(sim_ctx *c, size_t n, const cyc_trace *cyc, sim_tra
     const double kp = m_eff / DRIVER_TAU_S, ki = kp / DRIVER_TI_S;
     double v = cyc->speed_m_s[0], integ = 0.0, e2 = 0.0, e_max = 0.0;
     size_t seg = 0;
-    run_plan plan;
-    plan_init(c, n, NULL, t, &plan);
-    run_steps w;
-    memset(w.o, 0, sizeof w.o);
+    const bool lean = lean_runs(c, n, t);
+    static const size_t lead_of[SIM_STRATEGIES_MAX] = {0}; /* one configuration: c[0]'s demand */
+    step_out o[SIM_STRATEGIES_MAX] = {{0}};
+    step_demand d;
     for (size_t k = 0; k < n_steps; k++) {
         const double time = cyc->time_s[0] + dt * (double)k;
         const double h = ev_fmin(dt, cyc->time_s[cyc->n - 1] - time);
@@ -880,8 +847,16 @@ static ev_status run_forward(sim_ctx *c, size_t n, const cyc_trace *cyc, sim_tra
             v1 = ev_fmax(v + h * (f_cmd - veh_road_load_total_n(&r2)) / m_eff, 0.0);
         }
         const double u = (time - cyc->time_s[seg]) / (cyc->time_s[seg + 1] - cyc->time_s[seg]);
-        const step_at at = {v, v1, h, grade, seg, u, false};
-        const ev_status st = step_runs(c, &plan, &at, &w, t, k, time, v, err);
+        const double yaw = cfg->yaw_moment_nm
+                               ? cfg->yaw_moment_nm[seg] +
+                                     u * (cfg->yaw_moment_nm[seg + 1] - cfg->yaw_moment_nm[seg])
+                               : 0.0;
+        demand_at(&c[0], v, v1, h, grade, yaw, NULL, &d);
+        d.rows.keep = n > 1; /* the runs' evaluations at the step's speed share their motor
+                                halves (alloc_rows) */
+        vehicle_book(&c[0], &d, c[0].res);
+        const ev_status st = lean ? lean_steps(c, n, lead_of, &d, err)
+                                  : general_steps(c, n, lead_of, &d, o, t, k, time, v, err);
         if (st != EV_OK)
             return st;
         if (f_want > f_max)
@@ -893,7 +868,7 @@ static ev_status run_forward(sim_ctx *c, size_t n, const cyc_trace *cyc, sim_tra
         e_max = ev_fmax(e_max, fabs(err_v));
         v = v1;
     }
-    runs_end(c, &plan, &w, t, n_steps, cyc->time_s[cyc->n - 1], v, n_steps);
+    runs_end(c, n, lead_of, o, t, n_steps, cyc->time_s[cyc->n - 1], v, n_steps);
     for (size_t i = 0; i < n; i++) {
         c[i].res->speed_error_rms_m_s = sqrt(e2 / (cyc->time_s[cyc->n - 1] - cyc->time_s[0]));
         c[i].res->speed_error_max_m_s = e_max;
@@ -994,7 +969,7 @@ ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s,
     return EV_OK;
 }
 
-/* Runs i of cfg[i] with strategy s[i] stepped together (lead: as run_plan's; the forward
+/* Runs i of cfg[i] with strategy s[i] stepped together (lead: as run_backward's; the forward
  * model's runs share one configuration), into out[i], with traces[i] (traces may be NULL). */
 static ev_status run_stepped(const sim_config *const *cfg, const alloc_strategy *s, size_t n,
                              const size_t *lead, const cyc_trace *cyc, sim_result *out,
