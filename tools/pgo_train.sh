@@ -43,8 +43,10 @@ while [ $i -lt 40 ]; do
     echo "{\"preset\": \"$p\", \"strategies\": [\"ED\", \"SA\", \"CA\", \"ICA\"], \"vehicle\": {\"payload_kg\": $i}}" >> "$dir/train.jsonl"
     i=$((i + 1))
 done
-# a new motor (and map) each, on one axle and on two; OPT, the forward model, the other motor
-# technologies
+# a new motor (and map) each, on one axle and on two; OPT, the forward model (at 0.1 s: at its
+# default 0.01 s one UDDS run is 137 000 steps, and six of them outweighed every other spec's
+# steps three to one in the counts, which then put the backward model's inlining after the
+# forward model's), the other motor technologies
 i=0
 while [ $i -lt 12 ]; do
     echo "{\"preset\": \"quad-suv\", \"cycle\": \"hwfet\", \"strategies\": [\"ICA\"], \"rear\": {\"layout\": \"none\"}, \"front\": {\"layout\": \"axle\", \"drivetrain\": {\"preset\": \"pmsm-80kw\", \"motor\": {\"peak_power_w\": $((90000 + 7000 * i)), \"peak_torque_nm\": $((250 + 5 * i))}}}}" >> "$dir/train.jsonl"
@@ -54,7 +56,7 @@ i=0
 while [ $i -lt 6 ]; do
     echo "{\"preset\": \"quad-suv\", \"cycle\": \"udds\", \"strategies\": [\"ICA\"], \"front\": {\"drivetrain\": {\"preset\": \"pmsm-80kw\", \"motor\": {\"peak_power_w\": $((60000 + 5000 * i))}}}}" >> "$dir/train.jsonl"
     echo "{\"preset\": \"quad-suv\", \"cycle\": \"us06\", \"strategies\": [\"OPT\"], \"vehicle\": {\"payload_kg\": $((10 * i))}}" >> "$dir/train.jsonl"
-    echo "{\"preset\": \"quad-suv\", \"cycle\": \"udds\", \"strategies\": [\"ED\", \"CA\"], \"options\": {\"model\": \"forward\"}, \"vehicle\": {\"payload_kg\": $((10 * i))}}" >> "$dir/train.jsonl"
+    echo "{\"preset\": \"quad-suv\", \"cycle\": \"udds\", \"strategies\": [\"ED\", \"CA\"], \"options\": {\"model\": \"forward\", \"dt_s\": 0.1}, \"vehicle\": {\"payload_kg\": $((10 * i))}}" >> "$dir/train.jsonl"
     i=$((i + 1))
 done
 for t in im-80kw srm-80kw; do
