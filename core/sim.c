@@ -44,6 +44,11 @@ typedef struct sim_ctx {
     bool still_ok, still_known;
     sides still;
     alloc_lean still_lean; /* still's side for a lean step (lean_of), where still_known */
+    /* the run's trace: samples written, the time of the last one (thinned traces), and whether
+     * one found no room (trace_put) */
+    size_t trace_m;
+    double trace_last_s;
+    bool trace_full;
 } sim_ctx;
 
 /* What one step did, for traces and the forward model. */
@@ -58,6 +63,18 @@ size_t sim_step_count(const sim_config *cfg, const cyc_trace *cyc)
         return cyc->n - 1;
     const double dt = cfg->dt_s > 0.0 ? cfg->dt_s : FORWARD_DT_DEFAULT;
     return (size_t)ceil((cyc->time_s[cyc->n - 1] - cyc->time_s[0]) / dt - 1e-9);
+}
+
+size_t sim_trace_capacity(const sim_config *cfg, const cyc_trace *cyc, double interval_s)
+{
+    const size_t n = sim_step_count(cfg, cyc) + 1;
+    if (!(interval_s > 0.0))
+        return n;
+    /* kept samples but the last lie at least interval_s (1 - 1e-9) apart, each difference
+     * rounded: 2e-9 covers both */
+    const double d = cyc->time_s[cyc->n - 1] - cyc->time_s[0];
+    const double most = floor(d / (interval_s * (1.0 - 2e-9))) + 3.0;
+    return most < (double)n ? (size_t)most : n;
 }
 
 static double v_max_of(const alloc_vehicle *a)
@@ -634,11 +651,25 @@ static inline ev_status step_finish(sim_ctx *c, const step_demand *d, const side
                       : step_book(c, d, sd, 2, p_dis, o, err);
 }
 
-static void trace_put(sim_trace *t, size_t k, double time, double v, const step_out *o,
-                      const bat_state *b)
+/* Sample k of run c's trace t (NULL: none) at time and speed v, what its last step did (o) and
+ * its battery: at index k, or thinned (sim_trace) at the next index where it is kept; last: the
+ * run's final sample, always kept. */
+static void trace_put(sim_ctx *c, sim_trace *t, size_t k, double time, double v, const step_out *o,
+                      bool last)
 {
     if (!t)
         return;
+    size_t at = k;
+    if (t->interval_s > 0.0) {
+        if (k > 0 && !last && time - c->trace_last_s < t->interval_s * (1.0 - 1e-9))
+            return;
+        if (c->trace_m >= t->capacity) {
+            c->trace_full = true;
+            return;
+        }
+        at = c->trace_m++;
+        c->trace_last_s = time;
+    }
     double *const arr[] = {t->time_s,    t->speed_m_s, t->front_nm,   t->rear_nm,
                            t->r,         t->motor_w,   t->inverter_w, t->gearbox_w,
                            t->battery_w, t->current_a, t->soc};
@@ -647,10 +678,10 @@ static void trace_put(sim_trace *t, size_t k, double time, double v, const step_
                           o->r,          o->motor_w,
                           o->inverter_w, o->gearbox_w,
                           o->battery_w,  o->current_a,
-                          b->soc};
+                          c->bat.soc};
     for (size_t i = 0; i < sizeof val / sizeof val[0]; i++)
         if (arr[i])
-            arr[i][k] = val[i];
+            arr[i][at] = val[i];
 }
 
 static double grade_at(const cyc_trace *cyc, size_t k)
@@ -713,7 +744,7 @@ static inline ev_status general_steps(sim_ctx *c, size_t n, const size_t *lead_o
     }
     for (size_t i = 0; i < n; i++) {
         sim_trace *ti = t ? t[i] : NULL;
-        trace_put(ti, k, time, v, &o[i], &c[i].bat);
+        trace_put(&c[i], ti, k, time, v, &o[i], false);
         const ev_status st =
             step_finish(&c[i], &d[lead_of[i]], &sd[i], p_dis[i], ti ? &o[i] : NULL, err);
         if (st != EV_OK)
@@ -728,7 +759,9 @@ static void runs_end(sim_ctx *c, size_t n, const size_t *lead_of, const step_out
                      sim_trace *const *t, size_t k, double time, double v, size_t n_steps)
 {
     for (size_t i = 0; i < n; i++) {
-        trace_put(t ? t[i] : NULL, k, time, v, &o[i], &c[i].bat);
+        trace_put(&c[i], t ? t[i] : NULL, k, time, v, &o[i], true);
+        if (t && t[i])
+            t[i]->n_kept = t[i]->interval_s > 0.0 ? c[i].trace_m : k + 1;
         c[i].res->n_steps = n_steps;
         if (lead_of[i] != i)
             vehicle_copy(c[i].res, c[lead_of[i]].res);
@@ -937,6 +970,16 @@ static void ctx_finish(const sim_ctx *c)
     out->soc_end = c->bat.soc;
 }
 
+/* A finished run's error where its thinned trace found no room (trace_put). */
+static ev_status trace_room(const sim_ctx *c, const sim_trace *t, ev_err *err)
+{
+    if (!c->trace_full)
+        return EV_OK;
+    return ev_err_set(err, EV_ERANGE, "traces",
+                      "a trace thinned to %g s keeps more than its %zu samples' room",
+                      t->interval_s, t->capacity);
+}
+
 static ev_status check_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s,
                            ev_err *err)
 {
@@ -962,7 +1005,9 @@ ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s,
         return run_stepped(&cfg, &s, 1, NULL, cyc, out, &traces, err);
     sim_ctx c;
     ctx_init(&c, cfg, cyc, s, out);
-    const ev_status st = run_backward(&c, 1, NULL, cyc, &traces, err);
+    ev_status st = run_backward(&c, 1, NULL, cyc, &traces, err);
+    if (st == EV_OK)
+        st = trace_room(&c, traces, err);
     if (st != EV_OK)
         return st;
     ctx_finish(&c);
@@ -983,6 +1028,11 @@ static ev_status run_stepped(const sim_config *const *cfg, const alloc_strategy 
                                            : run_backward(c, n, lead, cyc, traces, err);
     if (st != EV_OK)
         return st;
+    for (size_t i = 0; i < n; i++) {
+        const ev_status room = trace_room(&c[i], traces ? traces[i] : NULL, err);
+        if (room != EV_OK)
+            return room;
+    }
     for (size_t i = 0; i < n; i++)
         ctx_finish(&c[i]);
     return EV_OK;

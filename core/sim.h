@@ -78,20 +78,31 @@ typedef struct sim_result {
     size_t n_steps;
 } sim_result;
 
-/* Per-step traces (caller-owned arrays of n_steps + 1 samples; any may be NULL). */
+/* Per-step traces (caller-owned arrays; any may be NULL): a sample as each step starts and one
+ * at the end, n_steps + 1 in all, sample k at index k. Thinned (interval_s > 0), only the first
+ * sample, the last, and each one at least interval_s (less 1e-9 of it) after the last one kept
+ * are written, one after the other from index 0, into arrays of capacity samples (at least
+ * sim_trace_capacity()'s: a run that would keep more fails with EV_ERANGE, "traces"). */
 typedef struct sim_trace {
     double *time_s, *speed_m_s;
     double *front_nm, *rear_nm; /* torque at one front and one rear wheel */
     double *r;                  /* front ratio */
     double *motor_w, *inverter_w, *gearbox_w, *battery_w;
     double *current_a, *soc;
+    double interval_s; /* > 0: thinned; 0: every sample */
+    size_t capacity;   /* thinned: the arrays' length */
+    size_t n_kept;     /* written by the run: the samples it wrote */
 } sim_trace;
 
 /* Number of steps a run of cyc will take (backward: cycle samples - 1; forward: at dt_s). */
 size_t sim_step_count(const sim_config *cfg, const cyc_trace *cyc);
 
+/* The samples a trace of a run of cyc holds at most, thinned to interval_s (<= 0: not thinned,
+ * sim_step_count() + 1). */
+size_t sim_trace_capacity(const sim_config *cfg, const cyc_trace *cyc, double interval_s);
+
 /* Run a cycle with a strategy. traces may be NULL; if given, each non-NULL array holds
- * sim_step_count() + 1 samples. */
+ * sim_step_count() + 1 samples, or its capacity where thinned (sim_trace). */
 ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s, sim_result *out,
                   sim_trace *traces, ev_err *err);
 

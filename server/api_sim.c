@@ -19,7 +19,6 @@
 #ifndef API_SIM_STEPS_MAX         /* the fuzz build lowers it: see CMakeLists.txt */
 #define API_SIM_STEPS_MAX 2000000 /* steps in one simulation (forward model at 0.01 s: 5.5 h) */
 #endif
-#define API_SIM_TRACE_MAX 200000 /* steps whose traces a result may carry */
 /* Trace samples one answer carries over all its strategies (11 columns each: about 11 MB of
  * JSON). Beyond it, traces without trace_interval_s are thinned to fit; an interval that
  * keeps more is refused. */
@@ -224,25 +223,6 @@ static double **trace_column(sim_trace *t, size_t c)
     return cols[c];
 }
 
-/* Thin the n trace samples in place to the first, each one at least interval_s after the last
- * kept, and the last; returns how many are kept. interval_s NaN keeps them all. */
-static size_t thin_traces(sim_trace *t, size_t n, double interval_s)
-{
-    if (isnan(interval_s) || n < 3)
-        return n;
-    size_t m = 1;
-    double last = t->time_s[0];
-    for (size_t k = 1; k < n; k++) {
-        if (k < n - 1 && t->time_s[k] - last < interval_s * (1.0 - 1e-9))
-            continue;
-        last = t->time_s[k];
-        for (size_t c = 0; c < N_TRACE_COLS; c++)
-            (*trace_column(t, c))[m] = (*trace_column(t, c))[k];
-        m++;
-    }
-    return m;
-}
-
 /* Each column scaled to its unit in place and printed whole (api_json_numbers). */
 static cJSON *traces_json(sim_trace *t, size_t n)
 {
@@ -321,18 +301,14 @@ static sim_config run_config(const api_spec *s, const sim_setup *st)
                         .dt_s = s->options.dt_s < 1.0 ? s->options.dt_s : 0.01};
 }
 
-static int check_steps(const api_spec *s, size_t n, api_error *err)
+/* The step limit, traced or not: a trace is thinned as it is written (run_all), so its memory
+ * is the answer's, not the steps'. */
+static int check_steps(size_t n, api_error *err)
 {
     if (n > API_SIM_STEPS_MAX)
         return api_fail(err, API_E_TOO_MANY_STEPS, "/options/dt_s",
                         "/options/dt_s: %zu steps; at most %d per simulation", n,
                         API_SIM_STEPS_MAX);
-    if (s->options.traces && n > API_SIM_TRACE_MAX)
-        return api_fail(
-            err, API_E_TOO_MANY_STEPS, "/options/traces",
-            "/options/traces: %zu steps of traces; at most %d (turn traces off or use a "
-            "coarser dt_s)",
-            n, API_SIM_TRACE_MAX);
     return 0;
 }
 
@@ -381,51 +357,48 @@ static cJSON *put_result(cJSON *results, const api_spec *s, const sim_setup *st,
     return api_put_cs(results, alloc_strategy_name(k), o) ? o : NULL;
 }
 
-/* Every strategy of the spec, its result under results and in res[strategy]. With traces, the
- * forward model's strategies run one at a time (each trace holds a sample per 10 ms). */
+/* Every strategy of the spec, its result under results and in res[strategy]; traces thinned
+ * as they are written (sim_trace), so that each holds no more than the answer prints. */
 static int run_all(const api_spec *s, const sim_setup *st, cJSON *results,
                    sim_result res[ALLOC_STRATEGY_COUNT], api_error *err)
 {
     const sim_config cfg = run_config(s, st);
     const size_t n = sim_step_count(&cfg, &st->cycle) + 1, ns = s->strategies.n;
-    if (check_steps(s, n, err))
+    if (check_steps(n, err))
         return -1;
     const double interval = s->options.traces ? trace_interval(s, &st->cycle, n, err) : (double)NAN;
     if (interval < 0.0)
         return -1;
-    const size_t batch = s->options.traces && cfg.forward ? 1 : ns; /* strategies a run takes */
-    edges_kept kept[2] = {{0}}; /* each axle's histogram edges, printed once */
-    for (size_t i0 = 0; i0 < ns; i0 += batch) {
-        const size_t m = ns - i0 < batch ? ns - i0 : batch;
-        sim_trace t[ALLOC_STRATEGY_COUNT] = {{0}};
-        sim_trace *tp[ALLOC_STRATEGY_COUNT];
-        double *buf = NULL;
-        if (s->options.traces) {
-            buf = calloc(m * N_TRACE_COLS * n, sizeof *buf);
-            if (!buf) {
-                edges_kept_free(kept);
-                return api_fail(err, API_E_OUT_OF_MEMORY, "", "out of memory for %zu trace steps",
-                                n);
-            }
-            for (size_t i = 0; i < m; i++) {
-                for (size_t c = 0; c < N_TRACE_COLS; c++)
-                    *trace_column(&t[i], c) = buf + (i * N_TRACE_COLS + c) * n;
-                tp[i] = &t[i];
-            }
+    const double every = isnan(interval) ? 0.0 : interval;           /* sim_trace's: 0 keeps all */
+    const size_t room = sim_trace_capacity(&cfg, &st->cycle, every); /* samples a trace holds */
+    sim_trace t[ALLOC_STRATEGY_COUNT] = {{0}};
+    sim_trace *tp[ALLOC_STRATEGY_COUNT];
+    double *buf = NULL;
+    if (s->options.traces) {
+        buf = calloc(ns * N_TRACE_COLS * room, sizeof *buf);
+        if (!buf)
+            return api_fail(err, API_E_OUT_OF_MEMORY, "", "out of memory for %zu trace samples",
+                            ns * room);
+        for (size_t i = 0; i < ns; i++) {
+            for (size_t c = 0; c < N_TRACE_COLS; c++)
+                *trace_column(&t[i], c) = buf + (i * N_TRACE_COLS + c) * room;
+            t[i].interval_s = every;
+            t[i].capacity = room;
+            tp[i] = &t[i];
         }
-        sim_result r[ALLOC_STRATEGY_COUNT];
-        if (run_core(&cfg, st, s->strategies.v + i0, m, r, buf ? tp : NULL, err)) {
-            free(buf);
-            edges_kept_free(kept);
-            return -1;
-        }
-        for (size_t i = 0; i < m; i++) {
-            cJSON *o = put_result(results, s, st, s->strategies.v[i0 + i], &r[i], kept, res);
-            if (buf)
-                api_put_cs(o, "traces", traces_json(&t[i], thin_traces(&t[i], n, interval)));
-        }
-        free(buf);
     }
+    sim_result r[ALLOC_STRATEGY_COUNT];
+    if (run_core(&cfg, st, s->strategies.v, ns, r, buf ? tp : NULL, err)) {
+        free(buf);
+        return -1;
+    }
+    edges_kept kept[2] = {{0}}; /* each axle's histogram edges, printed once */
+    for (size_t i = 0; i < ns; i++) {
+        cJSON *o = put_result(results, s, st, s->strategies.v[i], &r[i], kept, res);
+        if (buf)
+            api_put_cs(o, "traces", traces_json(&t[i], t[i].n_kept));
+    }
+    free(buf);
     edges_kept_free(kept);
     return 0;
 }
@@ -443,7 +416,7 @@ int api_simulate_core(const api_spec *s, api_cache *cache, sim_result out[ALLOC_
         return -1;
     }
     const sim_config cfg = run_config(s, &st);
-    int rc = check_steps(s, sim_step_count(&cfg, &st.cycle) + 1, err);
+    int rc = check_steps(sim_step_count(&cfg, &st.cycle) + 1, err);
     sim_result r[ALLOC_STRATEGY_COUNT];
     if (rc == 0)
         rc = run_core(&cfg, &st, s->strategies.v, s->strategies.n, r, NULL, err);
@@ -558,7 +531,7 @@ static int group_run(const api_spec *const *s, const api_models *const *m, size_
             continue;
         cfg[ready] = run_config(s[i], &st[ready]);
         if (!same_cycle(&st[ready].cycle, &st[0].cycle) ||
-            check_steps(s[i], sim_step_count(&cfg[ready], &st[ready].cycle) + 1, &e) != 0) {
+            check_steps(sim_step_count(&cfg[ready], &st[ready].cycle) + 1, &e) != 0) {
             setup_free(&st[ready]);
             continue;
         }

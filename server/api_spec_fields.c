@@ -746,7 +746,8 @@ static const api_fdesc options_fields[] = {
     BOOL("traces", api_options, traces, 0, "return per-step traces"),
     NUM_NULL("trace_interval_s", api_options, trace_interval_s, 0.001, 3600.0,
              "traces: keep the first sample, then each at least this long after the last kept, "
-             "and the last; null: every step"),
+             "and the last; null: every step, or as many as fit where the answer would carry "
+             "more than 50,000 samples over its strategies"),
     ENUM("primary_axle", api_options, primary_axle, 0, axle_names,
          "the axle SA and CA drive alone: auto (the one whose single-axle operation loses less, "
          "docs/allocation.md), front or rear"),

@@ -395,6 +395,19 @@ def test_thinned_traces():
     check(rc == 2 and "/options/trace_interval_s" in err and "at least 0.08 s" in err,
           "an interval keeping 2 x 39,982 samples is refused: %s" % err[:200])
 
+    # a trace is thinned as it is written, so a traced run is not held to fewer steps than an
+    # untraced one: 2100 s of the forward model at 0.01 s (210,001 steps) is thinned to an
+    # interval of 2100 / 49,998 = 0.042 s, which on the 0.01 s steps keeps every fifth sample:
+    # 42,001 of them, 0 s to 2100 s; tracing changes no result
+    fw_long = {"preset": "quad-suv", "cycle": {"time_s": [0, 2100], "speed_kmh": [50, 50]}, "strategies": ["ED"],
+               "options": {"model": "forward", "dt_s": 0.01}}
+    plain = run_json(["simulate", spec_file(fw_long)])["results"]["ED"]
+    traced = run_json(["simulate", spec_file(dict(fw_long, options=dict(fw_long["options"], traces=True)))])["results"]["ED"]
+    t = traced["traces"]["time_s"]
+    check(len(t) == 42001 and t[0] == 0 and abs(t[-1] - 2100) < 1e-9, "210,001 traced steps: %d samples" % len(t))
+    check(all(abs(b - a - 0.05) < 1e-9 for a, b in zip(t, t[1:])), "every fifth step's sample")
+    check(traced["energy_wh"] == plain["energy_wh"], "a traced run's energies are the untraced run's")
+
     yaw = {"time_s": [0, 10, 20, 30], "speed_kmh": [0, 40, 40, 0], "yaw_moment_nm": [0, 500, -500, 0]}
     tv = run_json(["simulate", spec_file({"preset": "quad-suv", "cycle": yaw, "strategies": ["ED"]})])
     check(tv["spec"]["cycle"]["yaw_moment_nm"] == [0, 500, -500, 0], "yaw moment echoed")

@@ -216,8 +216,9 @@ def test_hostile_requests():
         ("POST", "/api/v1/simulate", {"preset": "quad-suv", "options": {"dt_s": 0.00001}}, None, 422),
         ("POST", "/api/v1/simulate", {"preset": "quad-suv", "options": {"model": "forward"},
                                       "cycle": {"time_s": [0, 30000], "speed_kmh": [0, 0]}}, None, 422),
+        # traced or not, at most 2,000,000 steps (traces are thinned as they are written)
         ("POST", "/api/v1/simulate", {"preset": "quad-suv", "options": {"traces": True, "dt_s": 0.01},
-                                      "cycle": {"time_s": [0, 5000], "speed_kmh": [0, 0]}}, None, 422),
+                                      "cycle": {"time_s": [0, 30000], "speed_kmh": [0, 0]}}, None, 422),
         ("POST", "/api/v1/simulate", [], None, 422),
         ("POST", "/api/v1/simulate", "a string", None, 422),
         ("POST", "/api/v1/simulate", 12, None, 422),

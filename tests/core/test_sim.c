@@ -747,8 +747,75 @@ static void no_wheel_exceeds_adhesion_and_regen_keeps_to_r13h(void)
     car_free(&c);
 }
 
+/* A trace thinned as it is written (sim_trace.interval_s) holds exactly the samples thinning
+ * the whole trace afterwards keeps: the first, the last, and each one at least the interval
+ * (less 1e-9 of it) after the last kept. The forward model on US06 at 0.01 s (60 001 samples)
+ * every 0.37 s, strategies stepped together and alone; the backward model every 7 s. Its room
+ * (sim_trace_capacity) holds them; one sample less of room fails by name and writes nothing
+ * beyond it. */
+static void a_trace_thinned_as_written_keeps_what_thinning_it_after_keeps(void)
+{
+    car c;
+    car_init(&c, 200, 80000);
+    const cyc_trace *u = cyc_builtin_find("us06");
+    const alloc_strategy s[] = {ALLOC_ED, ALLOC_ICA};
+    for (int model = 0; model < 2; model++) {
+        c.cfg.forward = model == 0;
+        c.cfg.dt_s = model == 0 ? 0.01 : 0.0;
+        const double every = model == 0 ? 0.37 : 7.0;
+        const size_t n = sim_step_count(&c.cfg, u) + 1;
+        const size_t room = sim_trace_capacity(&c.cfg, u, every);
+        double *full_t = calloc(2 * n, sizeof *full_t), *full_soc = full_t + n;
+        double *thin = calloc(2 * 2 * (room + 1), sizeof *thin);
+        sim_trace full = {.time_s = full_t, .soc = full_soc};
+        sim_trace tt[2];
+        sim_trace *tp[2];
+        for (int i = 0; i < 2; i++) {
+            double *b = thin + (size_t)i * 2 * (room + 1);
+            tt[i] = (sim_trace){
+                .time_s = b, .soc = b + room + 1, .interval_s = every, .capacity = room};
+            b[room] = -1.0; /* beyond the room: never written */
+            tp[i] = &tt[i];
+        }
+        sim_result alone, together[2];
+        CHECK(sim_run(&c.cfg, u, ALLOC_ICA, &alone, &full, NULL) == EV_OK);
+        CHECK(full.n_kept == n);
+        CHECK(sim_run_strategies(&c.cfg, u, s, 2, together, tp, NULL) == EV_OK);
+        CHECK(memcmp(&alone, &together[1], sizeof alone) == 0);
+        /* thinning the whole trace by the rule */
+        size_t m = 1, bad = 0;
+        double last = full_t[0];
+        bad += tt[1].time_s[0] != full_t[0] || tt[1].soc[0] != full_soc[0];
+        for (size_t k = 1; k < n; k++) {
+            if (k < n - 1 && full_t[k] - last < every * (1.0 - 1e-9))
+                continue;
+            last = full_t[k];
+            bad += m >= room || tt[1].time_s[m] != full_t[k] || tt[1].soc[m] != full_soc[k];
+            m++;
+        }
+        CHECK(bad == 0 && tt[1].n_kept == m && tt[0].n_kept == m);
+        CHECK(m <= room && tt[1].time_s[room] == -1.0);
+        /* samples every 0.37 s over 600 s: the first, 1621 more, the last; every 7 s: 0, 7, ...,
+         * 595, then 600 */
+        CHECK(m == (model == 0 ? 1623u : 87u));
+        printf("  thinned as written: %zu of %zu samples, room %zu\n", m, n, room);
+        /* one sample too little room */
+        sim_trace small = tt[1];
+        small.capacity = m - 1;
+        ev_err e;
+        sim_result r;
+        CHECK(sim_run(&c.cfg, u, ALLOC_ICA, &r, &small, &e) == EV_ERANGE &&
+              !strcmp(e.field, "traces"));
+        CHECK(tt[1].time_s[room] == -1.0);
+        free(full_t);
+        free(thin);
+    }
+    car_free(&c);
+}
+
 int main(void)
 {
+    a_trace_thinned_as_written_keeps_what_thinning_it_after_keeps();
     strategies_stepped_together_give_what_each_gives_alone();
     runs_of_different_cars_stepped_together_give_what_each_gives_alone();
     one_drivetrain_books_the_same_traced_or_not();
