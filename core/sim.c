@@ -770,9 +770,7 @@ static void runs_end(sim_ctx *c, size_t n, const size_t *lead_of, const step_out
 
 /* The backward model for n runs stepped together (c[i], traces t[i]; t may be NULL): the runs
  * of one configuration (lead[i], the first of them) share each step's demand, worked out once
- * (lead NULL: all of c[0]'s); every run's allocation of a step, then every run's battery and
- * ledger: each run's battery is a chain from step to step (the DC link and SOC its allocation
- * waits on), and side by side the processor overlaps them. */
+ * (lead NULL: all of c[0]'s); then lean_steps or general_steps. */
 static ev_status run_backward(sim_ctx *c, size_t n, const size_t *lead, const cyc_trace *cyc,
                               sim_trace *const *t, ev_err *err)
 {
@@ -991,29 +989,6 @@ static ev_status check_run(const sim_config *cfg, const cyc_trace *cyc, alloc_st
     return EV_OK;
 }
 
-static ev_status run_stepped(const sim_config *const *cfg, const alloc_strategy *s, size_t n,
-                             const size_t *lead, const cyc_trace *cyc, sim_result *out,
-                             sim_trace *const *traces, ev_err *err);
-
-ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s, sim_result *out,
-                  sim_trace *traces, ev_err *err)
-{
-    const ev_status chk = check_run(cfg, cyc, s, err);
-    if (chk != EV_OK)
-        return chk;
-    if (cfg->forward) /* the forward model's one path, sim_run_strategies' */
-        return run_stepped(&cfg, &s, 1, NULL, cyc, out, &traces, err);
-    sim_ctx c;
-    ctx_init(&c, cfg, cyc, s, out);
-    ev_status st = run_backward(&c, 1, NULL, cyc, &traces, err);
-    if (st == EV_OK)
-        st = trace_room(&c, traces, err);
-    if (st != EV_OK)
-        return st;
-    ctx_finish(&c);
-    return EV_OK;
-}
-
 /* Runs i of cfg[i] with strategy s[i] stepped together (lead: as run_backward's; the forward
  * model's runs share one configuration), into out[i], with traces[i] (traces may be NULL). */
 static ev_status run_stepped(const sim_config *const *cfg, const alloc_strategy *s, size_t n,
@@ -1035,6 +1010,25 @@ static ev_status run_stepped(const sim_config *const *cfg, const alloc_strategy 
     }
     for (size_t i = 0; i < n; i++)
         ctx_finish(&c[i]);
+    return EV_OK;
+}
+
+ev_status sim_run(const sim_config *cfg, const cyc_trace *cyc, alloc_strategy s, sim_result *out,
+                  sim_trace *traces, ev_err *err)
+{
+    const ev_status chk = check_run(cfg, cyc, s, err);
+    if (chk != EV_OK)
+        return chk;
+    if (cfg->forward) /* the forward model's one path, sim_run_strategies' */
+        return run_stepped(&cfg, &s, 1, NULL, cyc, out, &traces, err);
+    sim_ctx c;
+    ctx_init(&c, cfg, cyc, s, out);
+    ev_status st = run_backward(&c, 1, NULL, cyc, &traces, err);
+    if (st == EV_OK)
+        st = trace_room(&c, traces, err);
+    if (st != EV_OK)
+        return st;
+    ctx_finish(&c);
     return EV_OK;
 }
 

@@ -323,8 +323,8 @@ static int run_core(const sim_config *cfg, const sim_setup *st, const alloc_stra
     return 0;
 }
 
-/* The interval traces are thinned to (NaN: every sample) so that the answer carries at most
- * API_SIM_TRACE_POINTS_MAX samples over its strategies; -1 with err when the spec's own
+/* The interval traces are thinned to (0: every sample, sim_trace's) so that the answer carries at
+ * most API_SIM_TRACE_POINTS_MAX samples over its strategies; -1 with err when the spec's own
  * trace_interval_s keeps more. */
 static double trace_interval(const api_spec *s, const cyc_trace *c, size_t n, api_error *err)
 {
@@ -333,7 +333,7 @@ static double trace_interval(const api_spec *s, const cyc_trace *c, size_t n, ap
     const double duration = c->time_s[c->n - 1] - c->time_s[0];
     const double asked = s->options.trace_interval_s;
     if (isnan(asked))
-        return (double)n <= per ? (double)NAN : duration / (per - 2.0);
+        return (double)n <= per ? 0.0 : duration / (per - 2.0);
     const double kept = fmin((double)n, floor(duration / asked) + 2.0);
     if (kept > per) {
         api_fail(err, API_E_TOO_MANY, "/options/trace_interval_s",
@@ -366,11 +366,10 @@ static int run_all(const api_spec *s, const sim_setup *st, cJSON *results,
     const size_t n = sim_step_count(&cfg, &st->cycle) + 1, ns = s->strategies.n;
     if (check_steps(n, err))
         return -1;
-    const double interval = s->options.traces ? trace_interval(s, &st->cycle, n, err) : (double)NAN;
+    const double interval = s->options.traces ? trace_interval(s, &st->cycle, n, err) : 0.0;
     if (interval < 0.0)
         return -1;
-    const double every = isnan(interval) ? 0.0 : interval;           /* sim_trace's: 0 keeps all */
-    const size_t room = sim_trace_capacity(&cfg, &st->cycle, every); /* samples a trace holds */
+    const size_t room = sim_trace_capacity(&cfg, &st->cycle, interval); /* samples a trace holds */
     sim_trace t[ALLOC_STRATEGY_COUNT] = {{0}};
     sim_trace *tp[ALLOC_STRATEGY_COUNT];
     double *buf = NULL;
@@ -382,7 +381,7 @@ static int run_all(const api_spec *s, const sim_setup *st, cJSON *results,
         for (size_t i = 0; i < ns; i++) {
             for (size_t c = 0; c < N_TRACE_COLS; c++)
                 *trace_column(&t[i], c) = buf + (i * N_TRACE_COLS + c) * room;
-            t[i].interval_s = every;
+            t[i].interval_s = interval;
             t[i].capacity = room;
             tp[i] = &t[i];
         }
