@@ -259,6 +259,10 @@ add_executable(test_sim_cycles tests/api/test_sim_cycles.c)
 target_include_directories(test_sim_cycles PRIVATE tests)
 target_link_libraries(test_sim_cycles PRIVATE evapi ev_flags)
 add_test(NAME api.sim_cycles COMMAND test_sim_cycles)
+add_executable(test_jobs tests/api/test_jobs.c)
+target_include_directories(test_jobs PRIVATE tests server)
+target_link_libraries(test_jobs PRIVATE evsrv ev_flags)
+add_test(NAME api.jobs COMMAND test_jobs)
 # The Python tests: test functions run by Debian's pytest (python3-pytest, tools/deps.sh test),
 # each failing by name while the others run; binaries and root in the environment.
 find_program(EVTORQUE_TEST_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)

@@ -116,8 +116,9 @@ struct srv_server {
     srv_cache *cache;
     srv_pool pool;
     srv_metrics metrics;
-    pthread_mutex_t jobs_lock; /* guards jobs_wake, stopping and jobs_exited */
+    pthread_mutex_t jobs_lock; /* guards jobs_wake, jobs_pending, stopping and jobs_exited */
     pthread_cond_t jobs_wake;
+    bool jobs_pending; /* a job was queued since the runner last looked for one */
     bool stopping;
     bool jobs_exited; /* the runner has returned */
     pthread_t jobs_thread;
@@ -147,6 +148,12 @@ char *srv_metrics_text(srv_server *s); /* malloc'd */
 cJSON *srv_openapi(void);
 
 int srv_jobs_start(srv_server *s);
+/* A job was queued: the runner looks for it, now or as soon as it is done looking. */
+void srv_jobs_wake(srv_server *s);
+/* The runner's wait for work: returns at once when srv_jobs_wake was called since it last
+ * returned (even before it was called), else when srv_jobs_wake or srv_jobs_stop is; false once
+ * the server is stopping. */
+bool srv_jobs_await(srv_server *s);
 /* Stop the runner: it stops before its next spec (the job stays queued for the next start).
  * Waits until deadline (CLOCK_MONOTONIC seconds; 0: no limit; negative: does not wait); false
  * if it is still running then (a long spec or sweep): the thread is left to the process's

@@ -172,9 +172,7 @@ void srv_jobs_post(srv_server *s, const char *param, const char *body, size_t le
         fail(out, API_E_NO_DATABASE, "the job could not be stored");
         return;
     }
-    pthread_mutex_lock(&s->jobs_lock);
-    pthread_cond_signal(&s->jobs_wake);
-    pthread_mutex_unlock(&s->jobs_lock);
+    srv_jobs_wake(s);
     cJSON *o = cJSON_CreateObject();
     cJSON_AddStringToObject(o, "id", id);
     cJSON_AddStringToObject(o, "status", "queued");
@@ -434,6 +432,28 @@ static char *next_job(srv_server *s, long long *id)
     return req;
 }
 
+void srv_jobs_wake(srv_server *s)
+{
+    pthread_mutex_lock(&s->jobs_lock);
+    s->jobs_pending = true;
+    pthread_cond_signal(&s->jobs_wake);
+    pthread_mutex_unlock(&s->jobs_lock);
+}
+
+/* The flag, not the signal, says a job came: a job queued after next_job looked and before this
+ * wait began set it, and the runner looks again at once. It is cleared before that look, which
+ * sees the job that set it. */
+bool srv_jobs_await(srv_server *s)
+{
+    pthread_mutex_lock(&s->jobs_lock);
+    while (!s->jobs_pending && !s->stopping)
+        pthread_cond_wait(&s->jobs_wake, &s->jobs_lock);
+    s->jobs_pending = false;
+    const bool go_on = !s->stopping;
+    pthread_mutex_unlock(&s->jobs_lock);
+    return go_on;
+}
+
 static bool stopping(srv_server *s)
 {
     pthread_mutex_lock(&s->jobs_lock);
@@ -562,10 +582,7 @@ static void *runner(void *arg)
         long long id = 0;
         char *req = next_job(s, &id);
         if (!req) {
-            pthread_mutex_lock(&s->jobs_lock);
-            if (!s->stopping)
-                pthread_cond_wait(&s->jobs_wake, &s->jobs_lock);
-            pthread_mutex_unlock(&s->jobs_lock);
+            srv_jobs_await(s);
             continue;
         }
         cJSON *job = cJSON_Parse(req);
@@ -621,6 +638,7 @@ int srv_jobs_start(srv_server *s)
 {
     pthread_mutex_init(&s->jobs_lock, NULL);
     pthread_cond_init(&s->jobs_wake, NULL);
+    s->jobs_pending = false; /* the first look finds the jobs queued before the start */
     s->stopping = false;
     s->jobs_exited = false;
     sqlite3 *db = srv_cache_db(s->cache);
