@@ -582,7 +582,8 @@ static void *runner(void *arg)
         long long id = 0;
         char *req = next_job(s, &id);
         if (!req) {
-            srv_jobs_await(s);
+            if (!srv_jobs_await(s))
+                break; /* stopping */
             continue;
         }
         cJSON *job = cJSON_Parse(req);
