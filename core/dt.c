@@ -296,10 +296,37 @@ ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, d
     return EV_OK;
 }
 
+/* dt_eval_row_half idling, within the speed range: eval_idle_motor's and prepare_inverter's
+ * terms, the same bits, without the rest of the point. */
+static ev_status idle_half(const dt_row *row, dt_half *out, ev_err *err)
+{
+    const dt_model *d = row->d;
+    const gbx_decoupler dc = d->spec.gearbox.decoupler;
+    *out = (dt_half){.gearbox_w = dc == GBX_DECOUPLER_WHEEL_SIDE
+                                      ? 0.0
+                                      : gbx_spin_loss_w(&d->spec.gearbox, row->wheel_speed_rad_s)};
+    if (dc != GBX_DECOUPLER_NONE) /* the motor stands still, its inverter not active */
+        return EV_OK;
+    mot_drive md;
+    double copper_w;
+    const ev_status st = mot_eval_idle_drive(d->motor, row->motor_speed_rad_s, &md, &copper_w, err);
+    if (st != EV_OK)
+        return st;
+    out->motor_w = md.loss_w;
+    out->modulation_index = md.modulation_index;
+    out->inverter_active = md.inverter_active;
+    if (!md.inverter_active)
+        return EV_OK;
+    /* the inverter's AC side idling: the motor's copper loss alone (prepare_inverter) */
+    return inverter_prepare(d, md.current_peak_a, md.power_factor, copper_w, &out->inv, err);
+}
+
 ev_status dt_eval_row_half(const dt_row *row, double wheel_torque_nm, dt_mode mode, dt_half *out,
                            ev_err *err)
 {
     const dt_model *d = row->d;
+    if (mode == DT_IDLE && speed_within(row))
+        return idle_half(row, out, err);
     if (mode == DT_IDLE || !speed_within(row) || !torque_within(row, wheel_torque_nm)) {
         dt_point p; /* idle, or motor_part's error */
         const ev_status st = motor_part(row, wheel_torque_nm, mode, &p, err);

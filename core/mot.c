@@ -739,6 +739,15 @@ ev_status mot_eval_drive(const mot_model *m, double speed_rad_s, double torque_n
     return eval_active(m, speed_rad_s, torque_nm, false, out, err);
 }
 
+/* The idle table's cell and weight at speed w, within the table (mot_eval_idle's). */
+static inline void idle_cell(const mot_model *m, double w, size_t *i, double *u)
+{
+    /* a uniform grid's cell by its step first (the cell bisection finds, checked) */
+    const size_t guess = m->uniform ? (size_t)((w - m->w[0]) * m->inv_dw) : 0;
+    *i = min_size(ev_table_cell_from(m->w, m->nw, w, guess), m->nw - 2);
+    *u = m->uniform ? (w - m->w[*i]) * m->inv_dw : (w - m->w[*i]) / (m->w[*i + 1] - m->w[*i]);
+}
+
 ev_status mot_eval_idle(const mot_model *m, double speed_rad_s, mot_point *out, ev_err *err)
 {
     const double w = speed_rad_s;
@@ -764,11 +773,9 @@ ev_status mot_eval_idle(const mot_model *m, double speed_rad_s, mot_point *out, 
     if (w < m->w[0] || w > m->w[m->nw - 1])
         return ev_err_set(err, EV_ERANGE, "speed_rad_s", "speed %.1f rad/s is outside the table",
                           w);
-    /* a uniform grid's cell by its step first (the cell bisection finds, checked) */
-    const size_t guess = m->uniform ? (size_t)((w - m->w[0]) * m->inv_dw) : 0;
-    const size_t i = min_size(ev_table_cell_from(m->w, m->nw, w, guess), m->nw - 2);
-    const double u =
-        m->uniform ? (w - m->w[i]) * m->inv_dw : (w - m->w[i]) / (m->w[i + 1] - m->w[i]);
+    size_t i;
+    double u;
+    idle_cell(m, w, &i, &u);
     if (m->spec.kind == MOT_LOSS_TABLE) {
         p.loss_w = p.mech_w = (1 - u) * m->idle_loss[i] + u * m->idle_loss[i + 1];
         *out = p;
@@ -786,4 +793,33 @@ ev_status mot_eval_idle(const mot_model *m, double speed_rad_s, mot_point *out, 
     p.inverter_active = a->inverter_active || b->inverter_active;
     *out = p;
     return EV_OK;
+}
+
+ev_status mot_eval_idle_drive(const mot_model *m, double speed_rad_s, mot_drive *out,
+                              double *copper_w, ev_err *err)
+{
+    const double w = speed_rad_s;
+    if (m->spec.kind == MOT_LOSS_PHYSICAL && m->ops->idle_tabulated && w >= m->w[0] &&
+        w <= m->w[m->nw - 1] && w <= m->spec.ratings.max_speed_rad_s) {
+        /* mot_eval_idle's interpolation of the idle points, of the fields read here only */
+        size_t i;
+        double u;
+        idle_cell(m, w, &i, &u);
+        const mot_point *a = &m->idle[i], *b = &m->idle[i + 1];
+        *out = (mot_drive){(1 - u) * a->loss_w + u * b->loss_w,
+                           (1 - u) * a->current_peak_a + u * b->current_peak_a,
+                           (1 - u) * a->modulation_index + u * b->modulation_index,
+                           (1 - u) * a->power_factor + u * b->power_factor,
+                           a->inverter_active || b->inverter_active};
+        *copper_w = (1 - u) * a->copper_w + u * b->copper_w;
+        return EV_OK;
+    }
+    mot_point p;
+    const ev_status st = mot_eval_idle(m, w, &p, err);
+    if (st == EV_OK) {
+        *out = (mot_drive){p.loss_w, p.current_peak_a, p.modulation_index, p.power_factor,
+                           p.inverter_active};
+        *copper_w = p.copper_w;
+    }
+    return st;
 }

@@ -190,6 +190,10 @@ ev_status mot_eval_row_drive(const mot_model *m, const mot_row *row, double torq
  * current with the inverter active above the back-EMF speed; IM de-fluxed and SRM unexcited:
  * mechanical loss only. Polynomial: idle_terms; table: idle_loss_w. */
 ev_status mot_eval_idle(const mot_model *m, double speed_rad_s, mot_point *out, ev_err *err);
+/* mot_eval_idle of what a drivetrain's idle loss reads (the loss, the inverter's inputs and the
+ * copper loss, its AC power), the same bits; a tabulated idle without the rest of the point. */
+ev_status mot_eval_idle_drive(const mot_model *m, double speed_rad_s, mot_drive *out,
+                              double *copper_w, ev_err *err);
 
 /* The direct physical solution (no table), for tests and for tabulation. */
 ev_status mot_model_physical_direct(const mot_model *m, double speed_rad_s, double torque_nm,

@@ -257,15 +257,18 @@ static void the_loss_alone_is_the_whole_points_loss(void)
 {
     const mot_tech techs[] = {MOT_PMSM, MOT_IM, MOT_SRM};
     int n = 0, refused = 0;
-    for (int c = 0; c < 5; c++) {
+    for (int c = 0; c < 7; c++) {
         dt_spec s = poly_drivetrain();
-        if (c >= 1 && c <= 3) {
+        if ((c >= 1 && c <= 3) || c >= 5) { /* 5, 6: a PMSM (its idle tabulated) */
             s.motor.kind = MOT_LOSS_PHYSICAL;
-            s.motor.tech = techs[c - 1];
+            s.motor.tech = c >= 5 ? MOT_PMSM : techs[c - 1];
         }
-        s.inverter = c == 4 ? s.inverter : IGBT; /* the polynomial motor twice: both inverters */
+        /* the polynomial motor and a PMSM twice: both inverters */
+        s.inverter = c == 4 || c == 6 ? s.inverter : IGBT;
         if (c == 0)
             s.gearbox.decoupler = GBX_DECOUPLER_MOTOR_SIDE;
+        if (c == 5)
+            s.gearbox.decoupler = GBX_DECOUPLER_WHEEL_SIDE;
         dt_model *d = dt_model_create(&s, NULL);
         CHECK(d != NULL);
         for (double v = 0.0; v < 1.02 * dt_speed_max_m_s(d); v += 2.9) {
