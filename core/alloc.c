@@ -673,8 +673,8 @@ static size_t map_doubles(size_t ns, size_t nt)
 /* A map of ns x nt in one allocation, its arrays pointing into it. NULL: out of memory. */
 static alloc_map *map_alloc(size_t ns, size_t nt)
 {
-    alloc_map *m =
-        calloc(1, sizeof *m + map_doubles(ns, nt) * sizeof(double) + 2 * ns * sizeof(int));
+    alloc_map *m = calloc(1, sizeof *m + map_doubles(ns, nt) * sizeof(double) +
+                                 2 * ns * sizeof(int) + 2 * ns * nt);
     if (!m)
         return NULL;
     double *d = (double *)(m + 1);
@@ -689,12 +689,36 @@ static alloc_map *map_alloc(size_t ns, size_t nt)
     m->single_braking_nm = m->single_traction_nm + ns;
     m->regime_traction = (int *)(m->single_braking_nm + ns);
     m->regime_braking = m->regime_traction + ns;
+    m->plain_traction = (unsigned char *)(m->regime_braking + ns);
+    m->plain_braking = m->plain_traction + ns * nt;
     return m;
 }
 
 static bool is_single(double r)
 {
     return fabs(r) < 1e-9 || fabs(r - 1.0) < 1e-9;
+}
+
+/* The plain cells (alloc_map.plain_traction) of the r* table r into plain. */
+static void plain_cells(const alloc_map *m, const double *r, unsigned char *plain)
+{
+    const size_t nt = m->n_torque;
+    for (size_t i = 0; i + 1 < m->n_speed; i++)
+        for (size_t j = 0; j + 1 < nt; j++) {
+            const double c[4] = {r[i * nt + j], r[i * nt + j + 1], r[(i + 1) * nt + j],
+                                 r[(i + 1) * nt + j + 1]};
+            bool ok = true;
+            for (int k = 0; k < 4; k++)
+                ok = ok && !isnan(c[k]) && is_single(c[k]) == is_single(c[0]);
+            plain[i * nt + j] = ok;
+        }
+}
+
+/* What a map derives from its r* tables (built or read back). */
+static void map_derive(alloc_map *m)
+{
+    plain_cells(m, m->r_traction, m->plain_traction);
+    plain_cells(m, m->r_braking, m->plain_braking);
 }
 
 /* Where the optimum at speed s leaves single-axle operation, between torque nodes a (single)
@@ -794,6 +818,7 @@ alloc_map *alloc_map_create(const alloc_vehicle *v, size_t n_speed, size_t n_tor
             row_single_line(v, &rows[1], s, m->braking_nm, m->r_braking + i * n_torque, n_torque);
     }
     free(rows);
+    map_derive(m);
     return m;
 }
 
@@ -864,6 +889,7 @@ alloc_map *alloc_map_deserialize(const void *buf, size_t len, ev_err *err)
         }
         m->regime_traction[i] = r; /* regime_braking follows regime_traction in memory */
     }
+    map_derive(m);
     return m;
 }
 
@@ -902,6 +928,15 @@ double alloc_map_r(const alloc_map *m, double speed_m_s, double tau_nm)
     const double c[4] = {r[i * m->n_torque + j], r[i * m->n_torque + j + 1],
                          r[(i + 1) * m->n_torque + j], r[(i + 1) * m->n_torque + j + 1]};
     const double wt[4] = {(1 - u) * (1 - w), (1 - u) * w, u * (1 - w), u * w};
+    if ((braking ? m->plain_braking : m->plain_traction)[i * m->n_torque + j]) {
+        /* every corner counts whatever the query's regime: the sums below, the same bits */
+        double s = 0.0, sw = 0.0;
+        for (int k = 0; k < 4; k++) {
+            s += wt[k] * c[k];
+            sw += wt[k];
+        }
+        return s / sw;
+    }
     /* the query's regime: single-axle below the single-axle line interpolated in speed */
     const bool single = fabs(tau_nm) < fabs((1 - u) * line[i] + u * line[i + 1]);
     double s = 0.0, sw = 0.0, s_all = 0.0, sw_all = 0.0;

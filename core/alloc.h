@@ -141,6 +141,10 @@ typedef struct alloc_map {
     double *single_braking_nm;  /* [n_speed], negative, likewise */
     int *regime_traction;       /* alloc_regime per speed */
     int *regime_braking;
+    /* [n_speed * n_torque], derived from r (not stored): at [i * n_torque + j], whether cell
+     * (i, j)'s four corners all hold an r* and are all single-axle or all not, so that its r*
+     * is their plain bilinear blend (alloc_map_r) */
+    unsigned char *plain_traction, *plain_braking;
 } alloc_map;
 
 typedef struct alloc_request {

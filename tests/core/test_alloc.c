@@ -420,6 +420,62 @@ static void an_optimum_in_the_end_cell_of_the_scan_is_found(void)
 /* Identical drivetrains with an idle discount: r* jumps from 1 to 0.5 at tau_sw. The lookup
  * interpolates within a regime only, so just below tau_sw it says 1 and just above 0.5, where a
  * bilinear blend across the jump would give something in between. */
+/* A plain cell (alloc_map.plain_traction) takes the plain bilinear blend of its corners: the
+ * bits of the regime-aware blend, which a copy with no plain cell takes everywhere; at a cell's
+ * middle, the mean of its four corners. */
+static void a_plain_cell_gives_the_blend_of_its_corners(void)
+{
+    dt_model *pm = physical_dt(MOT_PMSM), *im = physical_dt(MOT_IM);
+    const alloc_vehicle v = pair(im, pm);
+    alloc_map *m = alloc_map_create(&v, 21, 17, NULL);
+    const size_t n = alloc_map_serialize(m, NULL, 0), ns = m->n_speed, nt = m->n_torque;
+    unsigned char *a = malloc(n);
+    alloc_map_serialize(m, a, n);
+    alloc_map *general = alloc_map_deserialize(a, n, NULL);
+    CHECK(general != NULL);
+    /* read back, the flags are derived again */
+    CHECK(memcmp(general->plain_traction, m->plain_traction, 2 * ns * nt) == 0);
+    int plain = 0, not_plain = 0;
+    for (size_t i = 0; i + 1 < ns; i++)
+        for (size_t j = 0; j + 1 < nt; j++) {
+            plain += m->plain_traction[i * nt + j] + m->plain_braking[i * nt + j];
+            not_plain += !m->plain_traction[i * nt + j] + !m->plain_braking[i * nt + j];
+        }
+    CHECK(plain > 100 && not_plain > 10);
+    memset(general->plain_traction, 0, 2 * ns * nt); /* plain_braking follows it */
+    const double v_end = m->speed_m_s[ns - 1];
+    int same = 0, total = 0;
+    for (int k = 0; k <= 400; k++)
+        for (int q = -60; q <= 60; q++) {
+            const double s = v_end * k / 400.0;
+            const double t = (q < 0 ? -m->braking_nm[nt - 1] : m->traction_nm[nt - 1]) * q / 60.0;
+            const double x = alloc_map_r(m, s, t), y = alloc_map_r(general, s, t);
+            same += memcmp(&x, &y, sizeof x) == 0;
+            total++;
+        }
+    CHECK(same == total);
+    /* the middle of a plain cell: u = w = 1/2 */
+    int middles = 0;
+    for (size_t i = 0; i + 1 < ns; i += 3)
+        for (size_t j = 1; j + 1 < nt; j += 2) {
+            if (!m->plain_traction[i * nt + j])
+                continue;
+            const double *r = m->r_traction;
+            const double mean = 0.25 * (r[i * nt + j] + r[i * nt + j + 1] + r[(i + 1) * nt + j] +
+                                        r[(i + 1) * nt + j + 1]);
+            const double s = 0.5 * (m->speed_m_s[i] + m->speed_m_s[i + 1]);
+            const double t = 0.5 * (m->traction_nm[j] + m->traction_nm[j + 1]);
+            CHECK_NEAR_ABS(alloc_map_r(m, s, t), mean, 1e-12);
+            middles++;
+        }
+    CHECK(middles > 10);
+    free(a);
+    alloc_map_free(general);
+    alloc_map_free(m);
+    dt_model_free(pm);
+    dt_model_free(im);
+}
+
 static void the_map_lookup_does_not_interpolate_across_the_switching_line(void)
 {
     static const double quad[][3] = {{0, 0, 300}, {1, 0, 1.0}, {0, 2, 0.01}};
@@ -490,6 +546,7 @@ static void a_wheel_cap_moves_torque_to_the_other_axle(void)
 int main(void)
 {
     maps_store_and_reload_byte_exactly();
+    a_plain_cell_gives_the_blend_of_its_corners();
     a_yaw_moment_shifts_torque_between_the_sides();
     cubic_loss_switches_at_minus_2_a2_over_3_a3();
     idle_discount_switches_at_sqrt_2_dp0_over_a2();
