@@ -296,6 +296,19 @@ ev_status dt_eval_row(const dt_row *row, double wheel_torque_nm, dt_mode mode, d
     return EV_OK;
 }
 
+/* A half's motor terms from the motor's md, and the inverter's at AC power ac_w where it is
+ * active (the gearbox's are the caller's). */
+static inline ev_status half_of_drive(const dt_model *d, const mot_drive *md, double ac_w,
+                                      dt_half *out, ev_err *err)
+{
+    out->motor_w = md->loss_w;
+    out->modulation_index = md->modulation_index;
+    out->inverter_active = md->inverter_active;
+    if (!md->inverter_active)
+        return EV_OK;
+    return inverter_prepare(d, md->current_peak_a, md->power_factor, ac_w, &out->inv, err);
+}
+
 /* dt_eval_row_half idling, within the speed range: eval_idle_motor's and prepare_inverter's
  * terms, the same bits, without the rest of the point. */
 static ev_status idle_half(const dt_row *row, dt_half *out, ev_err *err)
@@ -310,15 +323,8 @@ static ev_status idle_half(const dt_row *row, dt_half *out, ev_err *err)
     mot_drive md;
     double copper_w;
     const ev_status st = mot_eval_idle_drive(d->motor, row->motor_speed_rad_s, &md, &copper_w, err);
-    if (st != EV_OK)
-        return st;
-    out->motor_w = md.loss_w;
-    out->modulation_index = md.modulation_index;
-    out->inverter_active = md.inverter_active;
-    if (!md.inverter_active)
-        return EV_OK;
     /* the inverter's AC side idling: the motor's copper loss alone (prepare_inverter) */
-    return inverter_prepare(d, md.current_peak_a, md.power_factor, copper_w, &out->inv, err);
+    return st != EV_OK ? st : half_of_drive(d, &md, copper_w, out, err);
 }
 
 ev_status dt_eval_row_half(const dt_row *row, double wheel_torque_nm, dt_mode mode, dt_half *out,
@@ -339,15 +345,7 @@ ev_status dt_eval_row_half(const dt_row *row, double wheel_torque_nm, dt_mode mo
     const double t_m = motor_torque_at(row, wheel_torque_nm, &out->gearbox_w);
     mot_drive md;
     const ev_status st = mot_eval_row_drive(d->motor, &row->motor, t_m, &md, err);
-    if (st != EV_OK)
-        return st;
-    out->motor_w = md.loss_w;
-    out->modulation_index = md.modulation_index;
-    out->inverter_active = md.inverter_active;
-    if (!md.inverter_active)
-        return EV_OK;
-    return inverter_prepare(d, md.current_peak_a, md.power_factor, t_m * row->motor.w + md.loss_w,
-                            &out->inv, err);
+    return st != EV_OK ? st : half_of_drive(d, &md, t_m * row->motor.w + md.loss_w, out, err);
 }
 
 ev_status dt_eval_half_dc(const dt_row *row, double wheel_torque_nm, dt_mode mode,
