@@ -374,3 +374,10 @@ ev_status dt_eval_row_loss(const dt_row *row, double wheel_torque_nm, dt_mode mo
     return st != EV_OK ? st
                        : dt_eval_half_dc(row, wheel_torque_nm, mode, dc_voltage_v, &h, out, err);
 }
+
+ev_status dt_idle_loss(const dt_model *d, double speed_m_s, dt_loss *out, ev_err *err)
+{
+    dt_row row; /* dt_eval_at's idle row: its speeds, all that idling reads */
+    row_speeds(d, speed_m_s, &row);
+    return dt_eval_row_loss(&row, 0.0, DT_IDLE, 0.0, out, err);
+}

@@ -87,6 +87,9 @@ typedef struct dt_loss {
 
 ev_status dt_eval_row_loss(const dt_row *row, double wheel_torque_nm, dt_mode mode,
                            double dc_voltage_v, dt_loss *out, ev_err *err);
+/* Idling at speed_m_s with the model's own DC link: dt_eval's loss there (DT_IDLE), the same bits,
+ * without the rest of the point. */
+ev_status dt_idle_loss(const dt_model *d, double speed_m_s, dt_loss *out, ev_err *err);
 
 /* dt_eval_row_loss in two halves, the same bits: first what the DC link does not reach (the
  * gearbox, the motor, the inverter's loss but for the link), then, from that half, the

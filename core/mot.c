@@ -799,6 +799,12 @@ ev_status mot_eval_idle_drive(const mot_model *m, double speed_rad_s, mot_drive 
                               double *copper_w, ev_err *err)
 {
     const double w = speed_rad_s;
+    if (m->spec.kind == MOT_LOSS_PHYSICAL && m->ops->idle == mot_idle_unexcited && w >= 0.0 &&
+        w <= m->spec.ratings.max_speed_rad_s) { /* mot_idle_unexcited's point: its loss alone */
+        *out = (mot_drive){mot_mech_loss_w(&m->phys, w), 0.0, 0.0, 1.0, false};
+        *copper_w = 0.0;
+        return EV_OK;
+    }
     if (m->spec.kind == MOT_LOSS_PHYSICAL && m->ops->idle_tabulated && w >= m->w[0] &&
         w <= m->w[m->nw - 1] && w <= m->spec.ratings.max_speed_rad_s) {
         /* mot_eval_idle's interpolation of the idle points, of the fields read here only */

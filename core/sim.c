@@ -278,10 +278,10 @@ static double driveline_drag_n(const alloc_vehicle *a, double v)
     const alloc_axle *axles[2] = {&a->front, &a->rear};
     double p = 0.0;
     for (int k = 0; k < 2; k++) {
-        dt_point pt;
-        if (axles[k]->dt && dt_eval(axles[k]->dt, ev_fmin(v, dt_speed_max_m_s(axles[k]->dt)), 0.0,
-                                    DT_IDLE, &pt, NULL) == EV_OK)
-            p += (axles[k]->shared ? 1.0 : 2.0) * pt.loss_w;
+        dt_loss l;
+        if (axles[k]->dt && dt_idle_loss(axles[k]->dt, ev_fmin(v, dt_speed_max_m_s(axles[k]->dt)),
+                                         &l, NULL) == EV_OK)
+            p += (axles[k]->shared ? 1.0 : 2.0) * l.loss_w;
     }
     return p / v;
 }

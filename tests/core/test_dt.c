@@ -256,7 +256,7 @@ static void one_motor_half_serves_every_dc_link(void)
 static void the_loss_alone_is_the_whole_points_loss(void)
 {
     const mot_tech techs[] = {MOT_PMSM, MOT_IM, MOT_SRM};
-    int n = 0, refused = 0;
+    int n = 0, refused = 0, idles = 0, idle_refused = 0;
     for (int c = 0; c < 7; c++) {
         dt_spec s = poly_drivetrain();
         if ((c >= 1 && c <= 3) || c >= 5) { /* 5, 6: a PMSM (its idle tabulated) */
@@ -287,6 +287,16 @@ static void the_loss_alone_is_the_whole_points_loss(void)
                     const ev_status a = dt_eval_row(&row, t, m, dc_v, &whole, &e1);
                     const ev_status b = dt_eval_row_loss(&row, t, m, dc_v, &lean, &e2);
                     CHECK(a == b);
+                    if (m == DT_IDLE && k == 0) { /* dt_idle_loss: dt_eval idling */
+                        dt_point p;
+                        dt_loss l;
+                        CHECK(dt_eval(d, v, 0.0, DT_IDLE, &p, NULL) == EV_OK &&
+                              dt_idle_loss(d, v, &l, NULL) == EV_OK);
+                        CHECK(memcmp(&l.loss_w, &p.loss_w, sizeof(double)) == 0 &&
+                              memcmp(&l.power_elec_w, &p.power_elec_w, sizeof(double)) == 0 &&
+                              memcmp(&l.inverter_w, &p.inverter_w, sizeof(double)) == 0);
+                        idles++;
+                    }
                     if (a != EV_OK) {
                         CHECK(strcmp(e1.field, e2.field) == 0);
                         refused++;
@@ -301,9 +311,18 @@ static void the_loss_alone_is_the_whole_points_loss(void)
                 }
             }
         }
+        for (int k = 0; k < 2; k++) { /* beyond the speed range: refused as dt_eval refuses */
+            const double v = k == 0 ? -1.0 : 1.01 * dt_speed_max_m_s(d);
+            dt_point p;
+            dt_loss l;
+            ev_err e3 = {0}, e4 = {0};
+            CHECK(dt_eval(d, v, 0.0, DT_IDLE, &p, &e3) == EV_ERANGE);
+            CHECK(dt_idle_loss(d, v, &l, &e4) == EV_ERANGE && strcmp(e3.field, e4.field) == 0);
+            idle_refused++;
+        }
         dt_model_free(d);
     }
-    CHECK(n > 1000 && refused > 100);
+    CHECK(n > 1000 && refused > 100 && idles > 100 && idle_refused == 14);
 }
 
 int main(void)
