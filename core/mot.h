@@ -191,7 +191,8 @@ ev_status mot_eval_row_drive(const mot_model *m, const mot_row *row, double torq
  * mechanical loss only. Polynomial: idle_terms; table: idle_loss_w. */
 ev_status mot_eval_idle(const mot_model *m, double speed_rad_s, mot_point *out, ev_err *err);
 /* mot_eval_idle of what a drivetrain's idle loss reads (the loss, the inverter's inputs and the
- * copper loss, its AC power), the same bits; a tabulated idle without the rest of the point. */
+ * copper loss, its AC power), the same bits; a tabulated or an unexcited idle without the rest
+ * of the point. */
 ev_status mot_eval_idle_drive(const mot_model *m, double speed_rad_s, mot_drive *out,
                               double *copper_w, ev_err *err);
 
