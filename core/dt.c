@@ -169,16 +169,20 @@ static ev_status prepare_inverter(const dt_row *row, dt_mode mode, dt_point *p, 
     return inverter_prepare(row->d, mp->current_peak_a, mp->power_factor, ac_w, &p->inv, err);
 }
 
+/* The gearbox's loss idling at row: its spin, none where a wheel-side decoupler stops it. */
+static inline double idle_gearbox_w(const dt_row *row)
+{
+    const gbx_params *g = &row->d->spec.gearbox;
+    return g->decoupler == GBX_DECOUPLER_WHEEL_SIDE ? 0.0
+                                                    : gbx_spin_loss_w(g, row->wheel_speed_rad_s);
+}
+
 /* The motor half of an idle evaluation: the gearbox's spin and the idle motor. */
 static ev_status eval_idle_motor(const dt_row *row, dt_point *out, ev_err *err)
 {
     const dt_model *d = row->d;
-    dt_point p = {.motor_speed_rad_s = row->motor_speed_rad_s};
-    const gbx_decoupler dc = d->spec.gearbox.decoupler;
-    p.gearbox_w = dc == GBX_DECOUPLER_WHEEL_SIDE
-                      ? 0.0
-                      : gbx_spin_loss_w(&d->spec.gearbox, row->wheel_speed_rad_s);
-    if (dc == GBX_DECOUPLER_NONE) {
+    dt_point p = {.motor_speed_rad_s = row->motor_speed_rad_s, .gearbox_w = idle_gearbox_w(row)};
+    if (d->spec.gearbox.decoupler == GBX_DECOUPLER_NONE) {
         const ev_status st = mot_eval_idle(d->motor, p.motor_speed_rad_s, &p.motor, err);
         if (st != EV_OK)
             return st;
@@ -314,11 +318,9 @@ static inline ev_status half_of_drive(const dt_model *d, const mot_drive *md, do
 static ev_status idle_half(const dt_row *row, dt_half *out, ev_err *err)
 {
     const dt_model *d = row->d;
-    const gbx_decoupler dc = d->spec.gearbox.decoupler;
-    *out = (dt_half){.gearbox_w = dc == GBX_DECOUPLER_WHEEL_SIDE
-                                      ? 0.0
-                                      : gbx_spin_loss_w(&d->spec.gearbox, row->wheel_speed_rad_s)};
-    if (dc != GBX_DECOUPLER_NONE) /* the motor stands still, its inverter not active */
+    *out = (dt_half){.gearbox_w = idle_gearbox_w(row)};
+    /* decoupled, the motor stands still and its inverter is not active */
+    if (d->spec.gearbox.decoupler != GBX_DECOUPLER_NONE)
         return EV_OK;
     mot_drive md;
     double copper_w;

@@ -417,9 +417,6 @@ static void an_optimum_in_the_end_cell_of_the_scan_is_found(void)
     dt_model_free(b);
 }
 
-/* Identical drivetrains with an idle discount: r* jumps from 1 to 0.5 at tau_sw. The lookup
- * interpolates within a regime only, so just below tau_sw it says 1 and just above 0.5, where a
- * bilinear blend across the jump would give something in between. */
 /* A plain cell (alloc_map.plain_traction) takes the plain bilinear blend of its corners: the
  * bits of the regime-aware blend, which a copy with no plain cell takes everywhere; at a cell's
  * middle, the mean of its four corners. */
@@ -476,6 +473,9 @@ static void a_plain_cell_gives_the_blend_of_its_corners(void)
     dt_model_free(im);
 }
 
+/* Identical drivetrains with an idle discount: r* jumps from 1 to 0.5 at tau_sw. The lookup
+ * interpolates within a regime only, so just below tau_sw it says 1 and just above 0.5, where a
+ * bilinear blend across the jump would give something in between. */
 static void the_map_lookup_does_not_interpolate_across_the_switching_line(void)
 {
     static const double quad[][3] = {{0, 0, 300}, {1, 0, 1.0}, {0, 2, 0.01}};

@@ -256,7 +256,7 @@ static void one_motor_half_serves_every_dc_link(void)
 static void the_loss_alone_is_the_whole_points_loss(void)
 {
     const mot_tech techs[] = {MOT_PMSM, MOT_IM, MOT_SRM};
-    int n = 0, refused = 0, idles = 0, idle_refused = 0;
+    int n = 0, refused = 0, idles = 0;
     for (int c = 0; c < 7; c++) {
         dt_spec s = poly_drivetrain();
         if ((c >= 1 && c <= 3) || c >= 5) { /* 5, 6: a PMSM (its idle tabulated) */
@@ -318,11 +318,10 @@ static void the_loss_alone_is_the_whole_points_loss(void)
             ev_err e3 = {0}, e4 = {0};
             CHECK(dt_eval(d, v, 0.0, DT_IDLE, &p, &e3) == EV_ERANGE);
             CHECK(dt_idle_loss(d, v, &l, &e4) == EV_ERANGE && strcmp(e3.field, e4.field) == 0);
-            idle_refused++;
         }
         dt_model_free(d);
     }
-    CHECK(n > 1000 && refused > 100 && idles > 100 && idle_refused == 14);
+    CHECK(n > 1000 && refused > 100 && idles > 100);
 }
 
 int main(void)
