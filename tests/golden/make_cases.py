@@ -1,6 +1,8 @@
 """Writes tests/golden/cases.jsonl: the thesis and Model 3 presets on every built-in cycle, the
-other vehicle presets on four, with all five strategies, the quad-suv with each motor technology's drivetrain preset, and a user cycle with
-grade and yaw. Run from the project root: python3 tests/golden/make_cases.py"""
+other vehicle presets on four, with all five strategies, the quad-suv with each motor
+technology's drivetrain preset, a user cycle with grade and yaw, and the forward model on UDDS
+and, held to its traction limit, on US06. Run from the project root:
+python3 tests/golden/make_cases.py"""
 import json
 
 CYCLES = ["wltc_class3b", "wltc_class3a", "wltc_class2", "wltc_class1", "nedc", "udds", "ftp75",
@@ -22,6 +24,10 @@ cases.append({"name": "model3-awd/hill-yaw", "preset": "quad-suv",
               "options": {"front_ratio_min": 0.3, "regen_full_kmh": 20}})
 cases.append({"name": "quad-suv/forward", "preset": "quad-suv", "cycle": "udds",
               "strategies": ["ED", "CA", "ICA"], "options": {"model": "forward"}})
+# the forward model held to the drivetrains' traction limit (45 s of US06 missed at 6 t more)
+cases.append({"name": "quad-suv+6t/us06-forward", "preset": "quad-suv", "cycle": "us06",
+              "strategies": ["ED", "SA", "ICA"], "vehicle": {"payload_kg": 6000},
+              "options": {"model": "forward"}})
 with open("tests/golden/cases.jsonl", "w") as f:
     for c in cases:
         f.write(json.dumps(c) + "\n")
