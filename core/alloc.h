@@ -182,7 +182,12 @@ typedef struct alloc_result {
 } alloc_result;
 
 /* Largest traction side torque (and braking, as a positive number) the drivetrains can give
- * at speed with r within its bounds. */
+ * at speed with r within its bounds. The traction limit does not rise with speed, rounded as
+ * it is: each motor's envelope is its ratings' (mot_torque_max_nm: T_peak, then P_peak / w),
+ * the gearbox's spin torque, which it loses, only grows, and every step after them is a
+ * rounded difference, product, quotient or minimum that keeps that order (the forward model's
+ * driver relies on it: sim.c traction_floor; test_alloc checks it). The braking limit gains the
+ * spin torque and does rise. */
 double alloc_side_torque_max_nm(const alloc_vehicle *v, double speed_m_s);
 double alloc_side_torque_min_nm(const alloc_vehicle *v, double speed_m_s);
 

@@ -833,6 +833,43 @@ static void cycle_at(const cyc_trace *cyc, double t, size_t *k, double *v, doubl
                             : 0.0;
 }
 
+/* The drivetrains' traction limit the forward model's driver holds its force to, at speed v. */
+static double traction_limit_n(const sim_config *cfg, double v, double v_dt_max)
+{
+    return 2.0 * alloc_side_torque_max_nm(cfg->alloc, ev_fmin(v, v_dt_max)) /
+           cfg->veh->wheel_radius_m;
+}
+
+/* A floor under the traction limit in speed bins up to the drivetrains' speed limit: the limit
+ * does not rise with speed (alloc_side_torque_max_nm), so at a bin's upper edge it is the least
+ * in the bin, and a force below that is below the limit anywhere in it. The driver works the
+ * limit out only where its force is not (traction_floor_clear). */
+#define TRACTION_BINS 256
+typedef struct traction_floor {
+    double bins_per_m_s;
+    double edge[TRACTION_BINS + 1]; /* bin b: speeds edge[b] to edge[b + 1] */
+    double floor_n[TRACTION_BINS];  /* the limit at edge[b + 1] */
+} traction_floor;
+
+static void traction_floor_init(const sim_config *cfg, double v_dt_max, traction_floor *f)
+{
+    f->bins_per_m_s = v_dt_max > 0.0 ? TRACTION_BINS / v_dt_max : 0.0;
+    for (int b = 0; b <= TRACTION_BINS; b++)
+        f->edge[b] = v_dt_max * (double)b / TRACTION_BINS;
+    for (int b = 0; b < TRACTION_BINS; b++)
+        f->floor_n[b] = traction_limit_n(cfg, f->edge[b + 1], v_dt_max);
+}
+
+/* Whether force is below the traction limit at speed v by the floor (false: not known). */
+static inline bool traction_floor_clear(const traction_floor *f, double v, double force)
+{
+    const double x = v * f->bins_per_m_s;
+    if (!(x >= 0.0 && x < TRACTION_BINS))
+        return false;
+    const int b = (int)x;
+    return v >= f->edge[b] && v <= f->edge[b + 1] && force < f->floor_n[b];
+}
+
 /* Forward model: a PI driver with road-load feed-forward commands a force; the vehicle
  * responds; the step then runs through the same ledger with the speeds it actually reached.
  * The new speed solves m_eff (v1 - v0)/dt = F_cmd - F_road((v0 + v1)/2) (a few fixed-point
@@ -854,6 +891,8 @@ static ev_status run_forward(sim_ctx *c, size_t n, const cyc_trace *cyc, sim_tra
     static const size_t lead_of[SIM_STRATEGIES_MAX] = {0}; /* one configuration: c[0]'s demand */
     step_out o[SIM_STRATEGIES_MAX] = {{0}};
     step_demand d;
+    traction_floor limit_floor;
+    traction_floor_init(cfg, v_dt_max, &limit_floor);
     for (size_t k = 0; k < n_steps; k++) {
         const double time = cyc->time_s[0] + dt * (double)k;
         const double h = ev_fmin(dt, cyc->time_s[cyc->n - 1] - time);
@@ -866,10 +905,11 @@ static ev_status run_forward(sim_ctx *c, size_t n, const cyc_trace *cyc, sim_tra
         veh_road_load_eval(cfg->veh, 0.5 * (v_ref + v_next), grade, &rl);
         const double f_want =
             m_eff * (v_next - v_ref) / h + veh_road_load_total_n(&rl) + kp * err_v + ki * integ;
-        /* Traction is limited by the drivetrains (friction brakes can always brake). */
-        const double f_max = 2.0 * alloc_side_torque_max_nm(cfg->alloc, ev_fmin(v, v_dt_max)) /
-                             cfg->veh->wheel_radius_m;
-        const double f_cmd = ev_fmin(f_want, f_max);
+        /* Traction is limited by the drivetrains (friction brakes can always brake); below the
+         * floor, the force is below the limit and the limit is not needed */
+        const bool clear = traction_floor_clear(&limit_floor, v, f_want);
+        const double f_max = clear ? HUGE_VAL : traction_limit_n(cfg, v, v_dt_max);
+        const double f_cmd = clear ? f_want : ev_fmin(f_want, f_max);
         /* The speed this force reaches, with the road load at the step's mean speed. */
         double v1 = v;
         for (int it = 0; it < 4; it++) {

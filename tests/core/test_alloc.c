@@ -133,6 +133,42 @@ static dt_model *physical_dt(mot_tech tech)
     return dt_model_create(&s, NULL);
 }
 
+/* The side's traction limit never rises with speed, rounding included (the forward model's
+ * driver reads a floor under it from its bins' upper edges: sim.c traction_floor): every
+ * technology, a shared axle, one drivetrain, r held from both ends. At standstill it is the
+ * ratings' through the gearbox, 2 x 200 N m x 0.98 x 10.5 with r >= 0.5; braking, the
+ * gearbox's spin adds to the generating torque, 2 x (200 + 0.04) x 10.5 / 0.98 just above
+ * standstill, so that limit rises (and is not floored). */
+static void the_side_traction_limit_does_not_rise_with_speed(void)
+{
+    dt_model *pm = physical_dt(MOT_PMSM), *im = physical_dt(MOT_IM), *sr = physical_dt(MOT_SRM);
+    alloc_vehicle cars[5] = {pair(pm, pm), pair(im, pm), pair(sr, im), pair(pm, NULL),
+                             pair(im, sr)};
+    cars[1].rear.shared = true;
+    cars[3].front_ratio_min = 0.0;
+    cars[4].front_ratio_min = 0.2;
+    cars[4].front_ratio_max = 0.7;
+    CHECK_NEAR_REL(alloc_side_torque_max_nm(&cars[0], 0.0), 2 * 200 * 0.98 * 10.5, 1e-12);
+    CHECK_NEAR_REL(alloc_side_torque_min_nm(&cars[0], 1e-6), 2 * 200.04 * 10.5 / 0.98, 1e-9);
+    CHECK(alloc_side_torque_min_nm(&cars[0], 1e-6) > alloc_side_torque_min_nm(&cars[0], 0.0));
+    int rises = 0;
+    for (int c = 0; c < 5; c++) {
+        const double v_top = 1.1 * dt_speed_max_m_s(pm);
+        double last = HUGE_VAL;
+        for (int k = 0; k <= 200000; k++) {
+            const double v = v_top * k / 200000.0;
+            const double t = alloc_side_torque_max_nm(&cars[c], v);
+            rises += t > last;
+            last = t;
+        }
+        CHECK(last == 0.0); /* beyond the speed limit */
+    }
+    CHECK(rises == 0);
+    dt_model_free(pm);
+    dt_model_free(im);
+    dt_model_free(sr);
+}
+
 static void map_matches_a_brute_force_search_in_r(void)
 {
     dt_model *pm = physical_dt(MOT_PMSM), *im = physical_dt(MOT_IM);
@@ -552,6 +588,7 @@ int main(void)
     idle_discount_switches_at_sqrt_2_dp0_over_a2();
     convex_identical_drivetrains_split_evenly_everywhere();
     map_matches_a_brute_force_search_in_r();
+    the_side_traction_limit_does_not_rise_with_speed();
     a_single_axle_car_has_one_strategy();
     one_drivetrain_takes_the_side_torque_within_envelope_and_cap();
     braking_respects_stability_envelopes_battery_and_fade();
