@@ -238,10 +238,21 @@ double alloc_single_axle_r(const alloc_vehicle *v)
     return ev_min(ev_max(r, r_min_of(v)), r_max_of(v));
 }
 
-/* Feasible interval of r for |tau| with the envelopes within the caps and the lower bound
- * lo_extra. */
-static bool r_interval(const alloc_vehicle *v, const side_env *env, double tau, double lo_extra,
-                       const caps *cp, double *lo, double *hi)
+/* The vehicle's bounds on r (r_min_of, r_max_of), worked out once for the several intervals
+ * and limits of one allocation. */
+typedef struct r_span {
+    double min, max;
+} r_span;
+
+static r_span r_span_of(const alloc_vehicle *v)
+{
+    return (r_span){r_min_of(v), r_max_of(v)};
+}
+
+/* Feasible interval of r for |tau| with the envelopes within the caps, r within rs and the
+ * lower bound lo_extra. */
+static bool r_interval(const alloc_vehicle *v, const r_span *rs, const side_env *env, double tau,
+                       double lo_extra, const caps *cp, double *lo, double *hi)
 {
     const double ef = ev_min(env->front, cp->front), er = ev_min(env->rear, cp->rear);
     if (!v->front.dt || !v->rear.dt) {
@@ -249,22 +260,23 @@ static bool r_interval(const alloc_vehicle *v, const side_env *env, double tau, 
         return fabs(tau) <= (v->front.dt ? ef : er) * (1.0 + 1e-12);
     }
     const double t = fabs(tau);
-    *lo = ev_max(ev_max(r_min_of(v), lo_extra), t > 0.0 ? 1.0 - er / t : 0.0);
-    *hi = ev_min(r_max_of(v), t > 0.0 ? ef / t : 1.0);
+    *lo = ev_max(ev_max(rs->min, lo_extra), t > 0.0 ? 1.0 - er / t : 0.0);
+    *hi = ev_min(rs->max, t > 0.0 ? ef / t : 1.0);
     if (*lo > *hi && *lo - *hi < 1e-12)
         *hi = *lo;
     return *lo <= *hi;
 }
 
-/* Largest side torque (magnitude) with r in [max(r_min, lo_extra), r_max] and the caps. */
-static double side_max(const alloc_vehicle *v, const side_env *env, double lo_extra, const caps *cp)
+/* Largest side torque (magnitude) with r in [max(rs->min, lo_extra), rs->max] and the caps. */
+static double side_max(const alloc_vehicle *v, const r_span *rs, const side_env *env,
+                       double lo_extra, const caps *cp)
 {
     const double ef = ev_min(env->front, cp->front), er = ev_min(env->rear, cp->rear);
     if (!v->front.dt)
         return er;
     if (!v->rear.dt)
         return ef;
-    const double rmin = ev_max(r_min_of(v), lo_extra), rmax = r_max_of(v);
+    const double rmin = ev_max(rs->min, lo_extra), rmax = rs->max;
     double t = ef + er;
     if (rmin > 0.0)
         t = ev_min(t, ef / rmin); /* the front must take at least rmin of it */
@@ -279,7 +291,8 @@ static double side_torque_limit(const alloc_vehicle *v, double speed_m_s, bool b
     side_env e;
     e.front = wheel_env(&v->front, speed_m_s, braking);
     e.rear = wheel_env(&v->rear, speed_m_s, braking);
-    return side_max(v, &e, 0.0, &NO_CAPS);
+    const r_span rs = r_span_of(v);
+    return side_max(v, &rs, &e, 0.0, &NO_CAPS);
 }
 
 double alloc_side_torque_max_nm(const alloc_vehicle *v, double speed_m_s)
@@ -547,7 +560,8 @@ static ev_status optimum_at(const alloc_vehicle *v, const row_tables *rows, doub
     double lo, hi;
     side_env env;
     side_envelopes(v, speed_m_s, tau_nm < 0.0, &env);
-    if (!r_interval(v, &env, tau_nm, r_lo_extra, &NO_CAPS, &lo, &hi))
+    const r_span rs = r_span_of(v);
+    if (!r_interval(v, &rs, &env, tau_nm, r_lo_extra, &NO_CAPS, &lo, &hi))
         return ev_err_set(err, EV_ERANGE, "tau_nm",
                           "side torque %.1f N m at %.2f m/s exceeds "
                           "the drivetrains",
@@ -580,7 +594,8 @@ static ev_status map_node_r(const alloc_vehicle *v, const row_tables *rows, doub
     double lo, hi;
     side_env env;
     side_envelopes(v, speed, tau < 0.0, &env);
-    if (!r_interval(v, &env, tau, 0.0, &NO_CAPS, &lo, &hi))
+    const r_span rs = r_span_of(v);
+    if (!r_interval(v, &rs, &env, tau, 0.0, &NO_CAPS, &lo, &hi))
         return EV_ERANGE;
     if (tau == 0.0 || hi - lo <= 1e-12) { /* r is lo: nothing to search */
         *r_out = lo;
@@ -1105,7 +1120,8 @@ ev_status alloc_split(const alloc_vehicle *v, const alloc_map *map, alloc_strate
     side_env env;
     side_envelopes(v, speed, tau < 0.0, &env);
     double lo = 0.5, hi = 0.5;
-    if (tau != 0.0 && !r_interval(v, &env, tau, lo_extra, &NO_CAPS, &lo, &hi))
+    const r_span rs = r_span_of(v);
+    if (tau != 0.0 && !r_interval(v, &rs, &env, tau, lo_extra, &NO_CAPS, &lo, &hi))
         return beyond_drivetrains(tau, speed, err);
     const double want = strategy_r(v, map, s, &env, speed, tau, lo, hi);
     return fill_result(v, &env, tau, ev_min(ev_max(want, lo), hi), out, err);
@@ -1227,6 +1243,7 @@ void alloc_bounds_at(const alloc_vehicle *v, alloc_rows *rows, double speed, dou
 {
     const bool braking = demand < 0.0, two = v->front.dt && v->rear.dt;
     const caps cp = {cap_front, cap_rear};
+    const r_span rs = r_span_of(v);
     side_env env;
     two_env(v, rows, braking, &env);
     double lo_extra = 0.0, t_max, tau;
@@ -1234,10 +1251,10 @@ void alloc_bounds_at(const alloc_vehicle *v, alloc_rows *rows, double speed, dou
         const double z = ev_fmax(decel, 0.0) / EV_G_M_S2;
         if (v->braking == ALLOC_BRAKING_FRONT_FIRST && two)
             lo_extra = ev_fmin(1.0, v->stability_b_over_l + v->stability_h_over_l * z);
-        t_max = side_max(v, &env, lo_extra, &cp);
+        t_max = side_max(v, &rs, &env, lo_extra, &cp);
         tau = ev_max(regen_fade(v, speed) * demand, -t_max);
     } else {
-        t_max = side_max(v, &env, 0.0, &cp);
+        t_max = side_max(v, &rs, &env, 0.0, &cp);
         tau = ev_min(demand, t_max);
     }
     *out = (alloc_bounds){.rows = rows,
@@ -1251,11 +1268,11 @@ void alloc_bounds_at(const alloc_vehicle *v, alloc_rows *rows, double speed, dou
                           /* one axle: r is that axle's whatever the caps */
                           .caps_set = two && (cp.front < HUGE_VAL || cp.rear < HUGE_VAL),
                           .capped = !braking && tau < demand * (1.0 - 1e-12)};
-    out->feasible = tau == 0.0 || r_interval(v, &env, tau, lo_extra, &cp, &out->lo, &out->hi);
+    out->feasible = tau == 0.0 || r_interval(v, &rs, &env, tau, lo_extra, &cp, &out->lo, &out->hi);
     if (tau != 0.0 && out->caps_set)
-        out->feasible0 = r_interval(v, &env, tau, lo_extra, &NO_CAPS, &out->lo0, &out->hi0);
+        out->feasible0 = r_interval(v, &rs, &env, tau, lo_extra, &NO_CAPS, &out->lo0, &out->hi0);
     /* as alloc_side_rows: the traction a cap held back */
-    out->capped_by_cap = out->capped && t_max < side_max(v, &env, 0.0, &NO_CAPS);
+    out->capped_by_cap = out->capped && t_max < side_max(v, &rs, &env, 0.0, &NO_CAPS);
 }
 
 /* The strategy's split within the bounds b and its evaluation (fill_result's), into an
