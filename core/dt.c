@@ -15,6 +15,7 @@ struct dt_model {
     /* per vehicle speed: the motor's and the wheel's speeds, and the speed limit, so an
      * evaluation multiplies where it divided */
     double motor_per_v, wheel_per_v, speed_max_m_s;
+    gbx_factors gear; /* the gearbox's quotients (gbx_factors_of) */
 };
 
 static double drive_loss(const void *ctx, const mot_point *p, double ac_power_w);
@@ -35,6 +36,7 @@ dt_model *dt_model_create(const dt_spec *spec, ev_err *err)
         return NULL;
     }
     d->spec = *spec;
+    d->gear = gbx_factors_of(&spec->gearbox);
     /* the motor chooses its operating point (an IM's flux) with the inverter's loss counted */
     mot_spec ms = spec->motor;
     ms.drive_loss_w = drive_loss;
@@ -246,7 +248,7 @@ static inline double motor_torque_at(const dt_row *row, double t, double *gearbo
 {
     const dt_model *d = row->d;
     double t_m;
-    gbx_input_torque(&d->spec.gearbox, t, row->wheel_speed_rad_s, &t_m, gearbox_w);
+    gbx_input_torque_by(&d->spec.gearbox, &d->gear, t, row->wheel_speed_rad_s, &t_m, gearbox_w);
     const double tm_max = row->motor.t_max;
     const double tm_min = d->spec.motor.ratings.generating_scale * tm_max;
     if (t_m > tm_max && tm_max > 0.0)

@@ -30,14 +30,26 @@ static double spin_torque(const gbx_params *p, double speed_in_rad_s)
     return speed_in_rad_s > 0.0 ? p->spin_c0_nm + p->spin_c1_nm_s_rad * speed_in_rad_s : 0.0;
 }
 
+gbx_factors gbx_factors_of(const gbx_params *p)
+{
+    return (gbx_factors){(1.0 / p->mesh_efficiency) / p->ratio, p->mesh_efficiency / p->ratio};
+}
+
+void gbx_input_torque_by(const gbx_params *p, const gbx_factors *f, double torque_out_nm,
+                         double speed_out_rad_s, double *torque_in_nm_out, double *loss_w_out)
+{
+    const double w_in = p->ratio * speed_out_rad_s;
+    const double per_out = torque_out_nm >= 0.0 ? f->motoring : f->generating;
+    const double t_in = torque_out_nm * per_out + spin_torque(p, w_in);
+    *torque_in_nm_out = t_in;
+    *loss_w_out = t_in * w_in - torque_out_nm * speed_out_rad_s;
+}
+
 void gbx_input_torque(const gbx_params *p, double torque_out_nm, double speed_out_rad_s,
                       double *torque_in_nm_out, double *loss_w_out)
 {
-    const double w_in = p->ratio * speed_out_rad_s;
-    const double mesh = torque_out_nm >= 0.0 ? 1.0 / p->mesh_efficiency : p->mesh_efficiency;
-    const double t_in = torque_out_nm * (mesh / p->ratio) + spin_torque(p, w_in);
-    *torque_in_nm_out = t_in;
-    *loss_w_out = t_in * w_in - torque_out_nm * speed_out_rad_s;
+    const gbx_factors f = gbx_factors_of(p);
+    gbx_input_torque_by(p, &f, torque_out_nm, speed_out_rad_s, torque_in_nm_out, loss_w_out);
 }
 
 double gbx_spin_loss_w(const gbx_params *p, double speed_out_rad_s)

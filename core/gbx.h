@@ -42,6 +42,17 @@ ev_status gbx_params_validate(const gbx_params *p, ev_err *err);
 void gbx_input_torque(const gbx_params *p, double torque_out_nm, double speed_out_rad_s,
                       double *torque_in_nm_out, double *loss_w_out);
 
+/* The input torque per output torque (without the spin), motoring 1 / (i eta) and generating
+ * eta / i: gbx_input_torque's quotients, worked out once for a model's many evaluations. */
+typedef struct gbx_factors {
+    double motoring, generating;
+} gbx_factors;
+
+gbx_factors gbx_factors_of(const gbx_params *p);
+/* gbx_input_torque with the quotients f (gbx_factors_of(p)): the same bits. */
+void gbx_input_torque_by(const gbx_params *p, const gbx_factors *f, double torque_out_nm,
+                         double speed_out_rad_s, double *torque_in_nm_out, double *loss_w_out);
+
 /* Spin loss of a gearbox turning at output speed speed_out_rad_s with no torque, W. */
 double gbx_spin_loss_w(const gbx_params *p, double speed_out_rad_s);
 

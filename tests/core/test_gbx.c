@@ -37,6 +37,31 @@ static void zero_torque_costs_the_spin_loss_on_either_side(void)
     CHECK(gbx_spin_loss_w(&g, 0.0) == 0.0);
 }
 
+/* gbx_factors_of's quotients are those gbx_input_torque divided out before (the mesh's share
+ * over the ratio, 1 / (i eta) and eta / i): the input torque is the same to the bit, for
+ * several gearboxes both ways. */
+static void the_quotients_give_the_input_torque_to_the_bit(void)
+{
+    const double ratios[] = {9.0, 10.5, 10.65, 7.0}, etas[] = {0.97, 0.98, 1.0, 0.955};
+    int differ = 0;
+    for (int k = 0; k < 4; k++) {
+        const gbx_params q = {ratios[k], etas[k], 0.04, 3.5e-5, false, 0.005};
+        const gbx_factors f = gbx_factors_of(&q);
+        CHECK_NEAR_REL(f.motoring, 1.0 / (ratios[k] * etas[k]), 1e-15);
+        CHECK_NEAR_REL(f.generating, etas[k] / ratios[k], 1e-15);
+        for (int j = -200; j <= 200; j++) {
+            const double t = 1.37 * j, w = 3.1 * (j + 200);
+            double t_in, loss;
+            gbx_input_torque_by(&q, &f, t, w, &t_in, &loss);
+            const double mesh = t >= 0.0 ? 1.0 / etas[k] : etas[k];
+            const double w_in = ratios[k] * w, spin = w_in > 0.0 ? 0.04 + 3.5e-5 * w_in : 0.0;
+            const double want = t * (mesh / ratios[k]) + spin;
+            differ += t_in != want || loss != want * w_in - t * w;
+        }
+    }
+    CHECK(differ == 0);
+}
+
 static void invalid_gearboxes_are_refused(void)
 {
     gbx_params b = g;
@@ -57,6 +82,7 @@ int main(void)
     motoring_loss_is_mesh_share_plus_spin();
     generating_loss_takes_the_mesh_share_from_the_wheel_side();
     zero_torque_costs_the_spin_loss_on_either_side();
+    the_quotients_give_the_input_torque_to_the_bit();
     invalid_gearboxes_are_refused();
     return CHECK_DONE();
 }
