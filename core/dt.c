@@ -16,6 +16,7 @@ struct dt_model {
      * evaluation multiplies where it divided */
     double motor_per_v, wheel_per_v, speed_max_m_s;
     gbx_factors gear; /* the gearbox's quotients (gbx_factors_of) */
+    inv_factors inv;  /* the inverter's (inv_factors_of) */
 };
 
 static double drive_loss(const void *ctx, const mot_point *p, double ac_power_w);
@@ -37,6 +38,7 @@ dt_model *dt_model_create(const dt_spec *spec, ev_err *err)
     }
     d->spec = *spec;
     d->gear = gbx_factors_of(&spec->gearbox);
+    d->inv = inv_factors_of(&spec->inverter);
     /* the motor chooses its operating point (an IM's flux) with the inverter's loss counted */
     mot_spec ms = spec->motor;
     ms.drive_loss_w = drive_loss;
@@ -125,8 +127,8 @@ double dt_wheel_torque_min_nm(const dt_model *d, double speed_m_s)
 static ev_status inverter_prepare(const dt_model *d, double current_peak_a, double power_factor,
                                   double ac_power_w, inv_prepared *q, ev_err *err)
 {
-    return inv_prepare(&d->spec.inverter, current_peak_a, ev_fmax(ev_fmin(power_factor, 1.0), -1.0),
-                       ac_power_w, q, err);
+    return inv_prepare_by(&d->spec.inverter, &d->inv, current_peak_a,
+                          ev_fmax(ev_fmin(power_factor, 1.0), -1.0), ac_power_w, q, err);
 }
 
 /* The inverter's loss from q (inverter_prepare) at DC link dc_v (<= 0: the model's own), at a

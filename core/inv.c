@@ -29,8 +29,26 @@ ev_status inv_params_validate(const inv_params *p, ev_err *err)
     return EV_OK;
 }
 
+inv_factors inv_factors_of(const inv_params *p)
+{
+    inv_factors f = {0.0, 0.0};
+    if (p->model == INV_IGBT || p->model == INV_SIC)
+        f.sw_per_a_v = p->switching_frequency_hz * (p->e_on_off_j + p->e_rr_j) /
+                       (EV_PI * p->i_ref_a * p->v_ref_v);
+    if (p->model == INV_CONSTANT)
+        f.loss_per_w_motoring = 1.0 / p->efficiency - 1.0;
+    return f;
+}
+
 ev_status inv_prepare(const inv_params *p, double current_peak_a, double power_factor,
                       double ac_power_w, inv_prepared *out, ev_err *err)
+{
+    const inv_factors f = inv_factors_of(p);
+    return inv_prepare_by(p, &f, current_peak_a, power_factor, ac_power_w, out, err);
+}
+
+ev_status inv_prepare_by(const inv_params *p, const inv_factors *f, double current_peak_a,
+                         double power_factor, double ac_power_w, inv_prepared *out, ev_err *err)
 {
     if (!(current_peak_a >= 0.0 && isfinite(current_peak_a)))
         return ev_err_set(err, EV_ERANGE, "current_peak_a", "current_peak_a %g must be >= 0",
@@ -46,7 +64,7 @@ ev_status inv_prepare(const inv_params *p, double current_peak_a, double power_f
     case INV_CONSTANT: {
         const double pa = fabs(ac_power_w);
         out->fixed_w +=
-            ac_power_w >= 0.0 ? pa * (1.0 / p->efficiency - 1.0) : pa * (1.0 - p->efficiency);
+            ac_power_w >= 0.0 ? pa * f->loss_per_w_motoring : pa * (1.0 - p->efficiency);
         return EV_OK;
     }
     case INV_IGBT:
@@ -59,8 +77,7 @@ ev_status inv_prepare(const inv_params *p, double current_peak_a, double power_f
         out->t1 = power_factor * (p->v_ce0_v * i * 0.125 + p->r_ce_ohm * i2 * c1);
         out->d0 = p->v_f0_v * i * c0 + p->r_f_ohm * i2 * 0.125;
         out->d1 = power_factor * (p->v_f0_v * i * 0.125 + p->r_f_ohm * i2 * c1);
-        out->k_v = p->switching_frequency_hz * (p->e_on_off_j + p->e_rr_j) /
-                   (EV_PI * p->i_ref_a * p->v_ref_v) * i;
+        out->k_v = f->sw_per_a_v * i;
         return EV_OK;
     }
     }

@@ -54,6 +54,18 @@ typedef struct inv_prepared {
 
 ev_status inv_prepare(const inv_params *p, double current_peak_a, double power_factor,
                       double ac_power_w, inv_prepared *out, ev_err *err);
+
+/* inv_prepare's quotients of the parameters alone, worked out once for a model's many points:
+ * the switching loss per ampere and DC volt, f_sw (E_on + E_off + E_rr) / (pi I_ref V_ref)
+ * (IGBT and SiC), and the constant-efficiency loss per watt motoring, 1 / eta - 1. */
+typedef struct inv_factors {
+    double sw_per_a_v, loss_per_w_motoring;
+} inv_factors;
+
+inv_factors inv_factors_of(const inv_params *p);
+/* inv_prepare with the quotients f (inv_factors_of(p)): the same bits. */
+ev_status inv_prepare_by(const inv_params *p, const inv_factors *f, double current_peak_a,
+                         double power_factor, double ac_power_w, inv_prepared *out, ev_err *err);
 ev_status inv_prepared_loss(const inv_prepared *q, double modulation_index, double dc_voltage_v,
                             double *loss_w_out, ev_err *err);
 

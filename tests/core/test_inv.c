@@ -43,6 +43,34 @@ static void prepared_once_then_each_dc_link_by_hand(void)
     CHECK(inv_prepare(&igbt, 300, 1.5, 0, &q, NULL) == EV_ERANGE);
 }
 
+/* inv_factors_of's quotients are those inv_prepare divided out at each point before: the
+ * switching loss per ampere and volt, 10 kHz x 48 mJ / (pi 450 A 400 V) = 8.4883e-4 W/(A V),
+ * and 1 / 0.95 - 1 for a constant efficiency of 95 %; the prepared terms are the same to the
+ * bit at many currents, both ways. */
+static void the_quotients_give_the_prepared_terms_to_the_bit(void)
+{
+    const inv_factors f = inv_factors_of(&igbt);
+    CHECK_NEAR_REL(f.sw_per_a_v, 10000 * 0.048 / (EV_PI * 450 * 400), 1e-15);
+    inv_params k = igbt;
+    k.model = INV_CONSTANT;
+    k.efficiency = 0.95;
+    const inv_factors fk = inv_factors_of(&k);
+    CHECK_NEAR_REL(fk.loss_per_w_motoring, 1 / 0.95 - 1, 1e-15);
+    int differ = 0;
+    for (int j = 0; j <= 400; j++) {
+        const double i = 1.3 * j, ac = 250.0 * (j - 200);
+        inv_prepared a, c;
+        CHECK(inv_prepare_by(&igbt, &f, i, 0.85, ac, &a, NULL) == EV_OK);
+        CHECK(inv_prepare_by(&k, &fk, i, 0.85, ac, &c, NULL) == EV_OK);
+        const double k_v = igbt.switching_frequency_hz * (igbt.e_on_off_j + igbt.e_rr_j) /
+                           (EV_PI * igbt.i_ref_a * igbt.v_ref_v) * i;
+        const double fixed = k.standby_w + (ac >= 0.0 ? fabs(ac) * (1.0 / k.efficiency - 1.0)
+                                                      : fabs(ac) * (1.0 - k.efficiency));
+        differ += a.k_v != k_v || c.fixed_w != fixed;
+    }
+    CHECK(differ == 0);
+}
+
 static void generating_moves_conduction_to_the_diodes(void)
 {
     const inv_point pt = {300, 0.9, -0.85, 400, 0};
@@ -105,6 +133,7 @@ int main(void)
 {
     igbt_motoring_point_by_hand();
     prepared_once_then_each_dc_link_by_hand();
+    the_quotients_give_the_prepared_terms_to_the_bit();
     generating_moves_conduction_to_the_diodes();
     switching_loss_scales_with_dc_voltage();
     sic_conduction_is_r_i_squared_over_four_per_position();
