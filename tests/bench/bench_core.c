@@ -181,15 +181,18 @@ static double bench_sim(const char *preset)
                       .aux_power_w = 300.0};
     const cyc_trace *w = cyc_builtin_find("wltc_class3b");
     double sink = 0.0, total = 0.0;
+    const double mass = veh.mass_kg;
     printf("simulation of WLTC class 3b (1800 steps), %s:", preset);
     for (int st = ALLOC_ED; st < ALLOC_STRATEGY_COUNT; st++) {
         const int reps = st == ALLOC_OPT ? 5 : 50;
         sim_result r;
         const double t0 = now_s();
-        for (int k = 0; k < reps; k++) {
+        for (int k = 0; k < reps; k++) { /* each run another car: 100 g more */
+            veh.mass_kg = mass + 0.1 * k;
             sim_run(&cfg, w, (alloc_strategy)st, &r, NULL, NULL);
             sink += r.terminal_j;
         }
+        veh.mass_kg = mass;
         const double us = (now_s() - t0) / reps * 1e6;
         total += us;
         printf(" %s %.0f us (%.0f ns/step)%s", alloc_strategy_name((alloc_strategy)st), us,
@@ -197,6 +200,36 @@ static double bench_sim(const char *preset)
     }
     printf("; all five %.1f ms (goals: a map strategy <= 40 ns/step, OPT <= 1000 ns/step)\n",
            total / 1e3);
+    /* ICA runs of different masses side by side (a batch's group of 1, 2, 4 and 8 specs: they
+     * share the drivetrains' rows, and the processor overlaps their steps), ns per run and
+     * step */
+    {
+        enum { G = 8 };
+        veh_params vg[G];
+        sim_config cg[G];
+        const sim_config *pc[G];
+        alloc_strategy sg[G];
+        sim_result rg[G];
+        for (int i = 0; i < G; i++) {
+            vg[i] = veh;
+            vg[i].mass_kg += 10.0 * i;
+            cg[i] = cfg;
+            cg[i].veh = &vg[i];
+            pc[i] = &cg[i];
+            sg[i] = ALLOC_ICA;
+        }
+        printf("ICA, runs of different masses stepped together, %s:", preset);
+        for (int n = 1; n <= G; n *= 2) {
+            const int reps = 400 / n;
+            const double t0 = now_s();
+            for (int k = 0; k < reps; k++) {
+                sim_run_group(pc, sg, (size_t)n, w, rg, NULL);
+                sink += rg[0].terminal_j;
+            }
+            printf(" %d: %.0f ns", n, (now_s() - t0) / reps / n / 1800 * 1e9);
+        }
+        printf(" a run and step\n");
+    }
     cfg.forward = true;
     cfg.dt_s = 0.01;
     sim_result r;
