@@ -860,14 +860,16 @@ static void traction_floor_init(const sim_config *cfg, double v_dt_max, traction
         f->floor_n[b] = traction_limit_n(cfg, f->edge[b + 1], v_dt_max);
 }
 
-/* Whether force is below the traction limit at speed v by the floor (false: not known). */
+/* Whether force is below the traction limit at speed v by the floor (false: not known). Only
+ * the bin's upper edge matters (the limit there is the least for every speed below it); it is
+ * compared, as the bin from v's product may lie one off. */
 static inline bool traction_floor_clear(const traction_floor *f, double v, double force)
 {
     const double x = v * f->bins_per_m_s;
     if (!(x >= 0.0 && x < TRACTION_BINS))
         return false;
     const int b = (int)x;
-    return v >= f->edge[b] && v <= f->edge[b + 1] && force < f->floor_n[b];
+    return v <= f->edge[b + 1] && force < f->floor_n[b];
 }
 
 /* Forward model: a PI driver with road-load feed-forward commands a force; the vehicle

@@ -152,8 +152,8 @@ static void the_side_traction_limit_does_not_rise_with_speed(void)
     CHECK_NEAR_REL(alloc_side_torque_min_nm(&cars[0], 1e-6), 2 * 200.04 * 10.5 / 0.98, 1e-9);
     CHECK(alloc_side_torque_min_nm(&cars[0], 1e-6) > alloc_side_torque_min_nm(&cars[0], 0.0));
     int rises = 0;
+    const double v_top = 1.1 * dt_speed_max_m_s(pm); /* beyond every car's speed limit */
     for (int c = 0; c < 5; c++) {
-        const double v_top = 1.1 * dt_speed_max_m_s(pm);
         double last = HUGE_VAL;
         for (int k = 0; k <= 200000; k++) {
             const double v = v_top * k / 200000.0;
