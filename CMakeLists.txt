@@ -14,7 +14,7 @@ endif()
 
 # Release builds link with link-time optimisation: a simulation step calls across the core's
 # files (alloc -> dt -> mot -> inv, bat, veh), and inlining across them saves about 7 % of a
-# batch simulation's instructions (docs/performance.md). Sanitizer and fuzz builds are not
+# batch simulation's instructions (docs/performance-history.md). Sanitizer and fuzz builds are not
 # Release builds and stay as they are.
 include(CheckIPOSupported)
 if(CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT EVTORQUE_SANITIZE)
@@ -136,7 +136,7 @@ add_library(evapi STATIC server/api_error.c server/api_decode.c server/api_spec.
 target_include_directories(evapi PUBLIC server ${CMAKE_CURRENT_BINARY_DIR})
 # double-conversion from its static archive where the -dev package has it (Debian's does), and
 # the C++ runtime it needs linked in: a process then maps no libstdc++ (about 2 MB and thousands
-# of relocations), 1.5 ms less for every `evtorque` run (docs/performance.md, twelfth round).
+# of relocations), 1.5 ms less for every `evtorque` run (docs/performance-history.md, twelfth round).
 # Sanitizer builds link it as a shared library.
 if(NOT EVTORQUE_SANITIZE)
   find_library(EV_DCONV_A NAMES libdouble-conversion.a HINTS ${DCONV_LIBRARY_DIRS})

@@ -50,7 +50,7 @@ typedef struct api_poly_list {
 /* An axis of a loss or efficiency table: its n values (strictly increasing) in API_TABLE_AXIS_MAX
  * owned places (api_spec_free), NULL where none is given. Kept apart from the spec: a spec
  * holds a table rarely, and carried inline the axes were two thirds of its 18 KB, which every
- * spec decoded writes (docs/performance.md). */
+ * spec decoded writes (docs/performance-history.md, twelfth round). */
 typedef struct api_axis {
     size_t n;
     double *v;
