@@ -336,3 +336,7 @@ endforeach()
 
 add_executable(bench_core tests/bench/bench_core.c)
 target_link_libraries(bench_core PRIVATE evapi ev_flags)
+# A study, not a benchmark of the product: what a table of each strategy's outcome would give in
+# place of the exact allocation (docs/performance.md). Built with the benchmarks, run by hand.
+add_executable(study_table tests/bench/study_table.c)
+target_link_libraries(study_table PRIVATE evapi ev_flags)
