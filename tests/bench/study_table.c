@@ -13,7 +13,9 @@
  *
  * Cost: a step of ICA read from such a table, with the road load, the battery and a ledger, in
  * two forms: the ledger's twelve quantities interpolated at every step; or only the power, the
- * ledger booked afterwards from the time the steps' weights gave each node.
+ * ledger booked afterwards from the time the steps' weights gave each node. The second once
+ * more with the battery's SOC held where it starts (no model: it shows what the chain from one
+ * step's SOC to the next, through the pack's OCV, resistance, square root and current, costs).
  */
 #include "alloc.h"
 #include "api_map.h"
@@ -21,6 +23,7 @@
 #include "api_spec.h"
 #include "bat.h"
 #include "cyc.h"
+#include "ev_num.h"
 #include "veh.h"
 
 #include <math.h>
@@ -138,14 +141,14 @@ typedef struct cell {
 
 static cell table_cell(const table *t, double v, double tau)
 {
-    const double fv = fmin(v * t->inv_dv, (double)(t->n_v - 1));
+    const double fv = ev_min(v * t->inv_dv, (double)(t->n_v - 1));
     size_t i = (size_t)fv;
     if (i > t->n_v - 2)
         i = t->n_v - 2;
     const double wv = fv - (double)i;
     const double env = tau >= 0.0 ? t->env_max[i] + wv * (t->env_max[i + 1] - t->env_max[i])
                                   : t->env_min[i] + wv * (t->env_min[i + 1] - t->env_min[i]);
-    const double x = fmax(fmin(tau / env, 1.0), -1.0);
+    const double x = ev_max(ev_min(tau / env, 1.0), -1.0);
     const double fx = (x + 1.0) * (double)t->n_t;
     size_t j = (size_t)fx;
     if (j > t->width - 2)
@@ -247,8 +250,9 @@ static void study_error(const char *preset, size_t n_v, size_t n_t)
 }
 
 /* ns a step of ICA read from a table (121 x 121 nodes), over WLTC class 3b, each run 100 g
- * heavier; per_node: only the power interpolated at each step, the ledger from node times. */
-static void study_cost(const char *preset, bool per_node)
+ * heavier; per_node: only the power interpolated at each step, the ledger from node times;
+ * hold_soc: the SOC not moved on (the current booked instead). */
+static void study_cost(const char *preset, bool per_node, bool hold_soc)
 {
     car c;
     table t;
@@ -293,9 +297,12 @@ static void study_cost(const char *preset, bool per_node)
                 continue;
             ledger[0] += p * dt;
             ledger[NQ] += bp.loss_w * dt;
-            ledger[NQ + 1] += fmax(-p, 0.0) * dt;
+            ledger[NQ + 1] += ev_max(-p, 0.0) * dt;
             ledger[NQ + 2] += bp.ocv_v * bp.current_a * dt;
-            bat_state_step(&c.bat, &b, bp.current_a, dt);
+            if (hold_soc)
+                ledger[NQ + 2] += bp.current_a * dt;
+            else
+                bat_state_step(&c.bat, &b, bp.current_a, dt);
         }
         if (per_node) /* the ledger's quantities from the time at each node */
             for (size_t i = 0; i < nodes; i++)
@@ -308,10 +315,11 @@ static void study_cost(const char *preset, bool per_node)
             sink += ledger[n];
     }
     const double ns = (now_s() - t0) / (double)steps * 1e9;
-    printf("%s, ICA from a table, WLTC class 3b: %.1f ns a step (%s; checksum %.6g)\n", preset, ns,
+    printf("%s, ICA from a table, WLTC class 3b: %.1f ns a step (%s%s; checksum %.6g)\n", preset,
+           ns,
            per_node ? "the power interpolated, the ledger from node times"
                     : "the ledger's 12 quantities interpolated at each step",
-           sink);
+           hold_soc ? "; the SOC held, no model" : "", sink);
     free(node_s);
     table_free(&t);
     car_close(&c);
@@ -325,8 +333,9 @@ int main(void)
         for (size_t p = 0; p < 2; p++)
             study_error(presets[p], grids[g][0], grids[g][1]);
     for (size_t p = 0; p < 2; p++) {
-        study_cost(presets[p], false);
-        study_cost(presets[p], true);
+        study_cost(presets[p], false, false);
+        study_cost(presets[p], true, false);
+        study_cost(presets[p], true, true);
     }
     return 0;
 }
