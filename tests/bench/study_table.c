@@ -99,6 +99,13 @@ typedef struct table {
     double *q;
 } table;
 
+static void table_free(table *t)
+{
+    free(t->env_max);
+    free(t->env_min);
+    free(t->q);
+}
+
 static int table_build(const car *c, alloc_strategy s, size_t n_v, size_t n_t, double v_max,
                        table *t)
 {
@@ -110,8 +117,10 @@ static int table_build(const car *c, alloc_strategy s, size_t n_v, size_t n_t, d
     t->env_max = malloc(sizeof(double) * n_v);
     t->env_min = malloc(sizeof(double) * n_v);
     t->q = malloc(sizeof(double) * NQ * n_v * t->width);
-    if (!t->env_max || !t->env_min || !t->q)
+    if (!t->env_max || !t->env_min || !t->q) {
+        table_free(t);
         return -1;
+    }
     for (size_t i = 0; i < n_v; i++) {
         const double v = v_max * (double)i / (double)(n_v - 1);
         t->env_max[i] = alloc_side_torque_max_nm(&c->alloc.vehicle, v);
@@ -119,18 +128,13 @@ static int table_build(const car *c, alloc_strategy s, size_t n_v, size_t n_t, d
         for (size_t j = 0; j < t->width; j++) {
             const double x = ((double)j - (double)n_t) / (double)n_t;
             const double tau = x >= 0.0 ? x * t->env_max[i] : x * t->env_min[i];
-            if (outcome(c, s, v, tau, t->q + NQ * (i * t->width + j)))
+            if (outcome(c, s, v, tau, t->q + NQ * (i * t->width + j))) {
+                table_free(t);
                 return -1;
+            }
         }
     }
     return 0;
-}
-
-static void table_free(table *t)
-{
-    free(t->env_max);
-    free(t->env_min);
-    free(t->q);
 }
 
 /* The cell of (v, tau) and its four corners' weights: corner (a, b) at index + a width + b. */
@@ -164,8 +168,8 @@ static double table_at(const table *t, const cell *k, size_t n)
     return k->w[0] * a[n] + k->w[1] * a[NQ + n] + k->w[2] * b[n] + k->w[3] * b[NQ + n];
 }
 
-/* A step's speed and side torque from trace sample k to k + 1 (the simulation's demand, the
- * torque held to the envelopes); false standing still. */
+/* A step's speed and side torque from trace sample k to k + 1 (the simulation's demand; the
+ * car's effective mass m_eff); false standing still. */
 static bool step_demand(const car *c, const cyc_trace *cy, size_t k, double m_eff, double *v,
                         double *tau, double *dt)
 {
@@ -175,9 +179,7 @@ static bool step_demand(const car *c, const cyc_trace *cy, size_t k, double m_ef
     const double grade = cy->grade_rad ? 0.5 * (cy->grade_rad[k] + cy->grade_rad[k + 1]) : 0.0;
     veh_road_load rl;
     veh_road_load_eval(&c->veh, *v, grade, &rl);
-    const double side = 0.5 * (m_eff * a + veh_road_load_total_n(&rl)) * c->veh.wheel_radius_m;
-    *tau = fmax(fmin(side, alloc_side_torque_max_nm(&c->alloc.vehicle, *v)),
-                -alloc_side_torque_min_nm(&c->alloc.vehicle, *v));
+    *tau = 0.5 * (m_eff * a + veh_road_load_total_n(&rl)) * c->veh.wheel_radius_m;
     return *v > 0.0;
 }
 
@@ -204,6 +206,9 @@ static void study_error(const char *preset, size_t n_v, size_t n_t)
         const double t0 = now_s();
         if (table_build(&c, (alloc_strategy)s, n_v, n_t, v_max, &t[s])) {
             printf("%s: table not built\n", preset);
+            while (s-- > 0)
+                table_free(&t[s]);
+            car_close(&c);
             return;
         }
         build_ms[s] = (now_s() - t0) * 1e3;
@@ -222,6 +227,9 @@ static void study_error(const char *preset, size_t n_v, size_t n_t)
             double v, tau, dt, q[NQ], p_table[N_S];
             if (!step_demand(&c, cy, i, m_eff, &v, &tau, &dt))
                 continue;
+            /* held to the envelopes, as the simulation caps a demand beyond them */
+            tau = fmax(fmin(tau, alloc_side_torque_max_nm(&c.alloc.vehicle, v)),
+                       -alloc_side_torque_min_nm(&c.alloc.vehicle, v));
             for (int s = 0; s < N_S; s++) {
                 const cell cl = table_cell(&t[s], v, tau);
                 p_table[s] = table_at(&t[s], &cl, 0);
@@ -256,29 +264,28 @@ static void study_cost(const char *preset, bool per_node, bool hold_soc)
 {
     car c;
     table t;
-    if (car_open(preset, &c) || table_build(&c, ALLOC_ICA, 121, 60, 40.0, &t))
+    if (car_open(preset, &c))
         return;
+    if (table_build(&c, ALLOC_ICA, 121, 60, 40.0, &t)) {
+        car_close(&c);
+        return;
+    }
     const cyc_trace *cy = cyc_builtin_find("wltc_class3b");
     const size_t nodes = t.n_v * t.width;
     double *node_s = calloc(nodes, sizeof(double));
-    const double m0 = c.veh.mass_kg, m_eff0 = veh_mass_eff_kg(&c.veh);
+    const double m0 = c.veh.mass_kg;
     const int reps = 1000;
     double sink = 0.0;
     size_t steps = 0;
     const double t0 = now_s();
     for (int rep = 0; rep < reps; rep++) {
         c.veh.mass_kg = m0 + 0.1 * rep;
-        const double m_eff = m_eff0 + 0.1 * rep;
+        const double m_eff = veh_mass_eff_kg(&c.veh);
         bat_state b = bat_state_at(&c.bat, 0.9, 0.0);
         double ledger[NQ + 3] = {0};
         for (size_t k = 0; k + 1 < cy->n; k++, steps++) {
-            const double dt = cy->time_s[k + 1] - cy->time_s[k];
-            const double v = 0.5 * (cy->speed_m_s[k] + cy->speed_m_s[k + 1]);
-            const double a = (cy->speed_m_s[k + 1] - cy->speed_m_s[k]) / dt;
-            veh_road_load rl;
-            veh_road_load_eval(&c.veh, v, 0.0, &rl);
-            const double tau =
-                0.5 * (m_eff * a + veh_road_load_total_n(&rl)) * c.veh.wheel_radius_m;
+            double v, tau, dt;
+            step_demand(&c, cy, k, m_eff, &v, &tau, &dt); /* standing still too: the table's */
             const cell cl = table_cell(&t, v, tau);
             if (per_node) {
                 node_s[cl.at] += cl.w[0] * dt;
